@@ -1,0 +1,47 @@
+# Everything the SAIP controller computed in one cycle. SI units throughout.
+# header.stamp = stamp of the sensor_msgs/JointState the cycle answered.
+
+std_msgs/Header header
+
+# Joint names, in the order of every per-joint array below.
+string[] name
+
+# Safety limits in force this cycle.
+float64 e_max                  # [J]
+float64 p_max                  # [W]
+
+# Energies (3.19)-(3.25).
+float64 energy_kinetic         # T_K = 1/2 qd' M qd [J]
+float64 energy_potential       # lambda * V_Pi, spring energy after the energy limiter [J]
+float64 energy_potential_initial  # V_Pi, spring energy with the initial co-stiffness [J]
+float64 energy_total           # T_K + lambda * V_Pi [J]
+
+# Safety scalings: lambda in [0, 1] on every co-stiffness (3.23), beta >= 1 on damping (3.27).
+float64 stiffness_scale
+float64 damping_scale
+
+# Power flowing from the controller into the manipulator after beta (3.26) [W],
+# and the power spent on gravity compensation [W].
+float64 power_manipulator
+float64 power_gravity
+
+# Energy tanks, one per joint.
+float64[] tank_energy          # H_i [J]
+bool[] tank_depleted           # H_i <= epsilon and the joint would draw energy
+
+# Torques [N*m].
+float64[] tau_desired          # tau_c from the layers above the tanks
+float64[] tau_tank             # what the tanks deliver (and account for)
+float64[] tau_applied          # what was sent to the robot
+float64[] tau_gravity          # gravity compensation computed by the controller (0 if the robot does it)
+bool[] torque_saturated        # the joint's torque hit its limit
+
+# Tracking.
+geometry_msgs/Pose tool_pose   # measured tool pose H_t^0 in the base frame [m]
+geometry_msgs/Pose target_pose # desired pose H_d^0 in the base frame [m]
+float64 position_error         # |p_t - p_d| [m]
+float64 orientation_error      # rotation angle of R_t^d [rad]
+geometry_msgs/Wrench spring_wrench  # elastic wrench in the base frame [N, N*m]
+
+# Cost of this control step [s].
+float64 compute_time
