@@ -179,7 +179,7 @@ def build_env(venv: Path) -> dict[str, str]:
 
 def ensure_build(venv: Path, python: Path, force: bool) -> None:
     stamp = ROOT / "install" / STAMP_NAME
-    want = digest(source_files() + [ROOT / "colcon.meta"], extra=str(venv))
+    want = digest([*source_files(), ROOT / "colcon.meta"], extra=str(venv))
     if not force and stamp.exists() and stamp.read_text() == want:
         log("colcon build: up to date with src/")
         return

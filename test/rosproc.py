@@ -2,9 +2,8 @@
 
 Why: end-to-end tests start real nodes. Each test process gets its own ROS_DOMAIN_ID
 (derived from its pid, never 0) and localhost-only discovery, so parallel runs and leftover
-processes never cross-talk; every process started is stopped (SIGINT, then SIGTERM, then
-SIGKILL to its whole session) even when the test fails; waits poll a condition with a
-generous timeout instead of sleeping and hoping, which matters on a loaded 2-core machine.
+processes never cross-talk. Starting and stopping processes is `harness.processes`' job
+(re-exported here); this module adds the isolation and a graph probe.
 
 Typical use::
 
@@ -18,20 +17,25 @@ Typical use::
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import sys
-import time
-from contextlib import suppress
 from pathlib import Path
-from typing import TYPE_CHECKING, Self, TypeVar
+from typing import TYPE_CHECKING, Self
 
 import rclpy
 from rclpy.context import Context
 from rclpy.signals import SignalHandlerOptions
 
+from harness import processes
+from harness.processes import DEFAULT_TIMEOUT_S, RosProcess, WaitTimeoutError, wait_until
+
+__all__ = [
+    'PYTHON_M', 'REPO_ROOT', 'GraphProbe', 'ProcessGroup', 'RosProcess', 'WaitTimeoutError',
+    'domain_id', 'isolate_this_process', 'ros_env', 'run_command', 'wait_until',
+]
+
 if TYPE_CHECKING:
-    from collections.abc import Callable, Mapping, Sequence
+    from collections.abc import Mapping, Sequence
     from types import TracebackType
 
     from rclpy.node import Node
@@ -39,13 +43,6 @@ if TYPE_CHECKING:
 REPO_ROOT = Path(__file__).resolve().parents[1]
 PYTHON_M = (sys.executable, '-m')
 """Prefix of a command that runs a module with this interpreter: [*PYTHON_M, 'harness.ros2']."""
-DEFAULT_TIMEOUT_S = 30.0
-STOP_TIMEOUT_S = 10.0
-T = TypeVar('T')
-
-
-class WaitTimeoutError(TimeoutError):
-    """A condition did not become true in time; the message says which."""
 
 
 def domain_id() -> int:
@@ -79,21 +76,6 @@ def isolate_this_process() -> None:
     os.environ.update(isolation_vars())
 
 
-def wait_until(
-    condition: Callable[[], T], what: str, timeout_s: float = DEFAULT_TIMEOUT_S
-) -> T:
-    """Poll condition until it returns something truthy, and return that."""
-    deadline = time.monotonic() + timeout_s
-    while True:
-        result = condition()
-        if result:
-            return result
-        if time.monotonic() > deadline:
-            msg = f'timed out after {timeout_s} s waiting for {what}'
-            raise WaitTimeoutError(msg)
-        time.sleep(0.05)
-
-
 def run_command(
     argv: Sequence[str], timeout_s: float = DEFAULT_TIMEOUT_S, env: Mapping[str, str] | None = None
 ) -> subprocess.CompletedProcess[str]:
@@ -109,115 +91,11 @@ def run_command(
     )
 
 
-class RosProcess:
-    """A started process; its stdout and stderr go to one log file."""
-
-    def __init__(self, name: str, popen: subprocess.Popen[bytes], log_path: Path) -> None:
-        self.name = name
-        self.popen = popen
-        self.log_path = log_path
-
-    @property
-    def pid(self) -> int:
-        """Process id."""
-        return self.popen.pid
-
-    def running(self) -> bool:
-        """Whether the process has not exited yet."""
-        return self.popen.poll() is None
-
-    def output(self) -> str:
-        """Everything the process printed so far."""
-        return self.log_path.read_text(errors='replace')
-
-    def send(self, sig: signal.Signals) -> None:
-        """Send sig to the process (not to its children)."""
-        if self.running():
-            self.popen.send_signal(sig)
-
-    def wait(self, timeout_s: float = STOP_TIMEOUT_S) -> int:
-        """Wait for the exit code; the timeout error shows the process's output."""
-        try:
-            return self.popen.wait(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            msg = f'{self.name} still running after {timeout_s} s; output:\n{self.output()}'
-            raise WaitTimeoutError(msg) from None
-
-    def stop(self, timeout_s: float = STOP_TIMEOUT_S) -> int:
-        """SIGINT, then SIGTERM, then SIGKILL, each given timeout_s; return the exit code."""
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            self.send(sig)
-            with suppress(subprocess.TimeoutExpired):
-                return self.popen.wait(timeout=timeout_s)
-        return self.kill()
-
-    def kill(self) -> int:
-        """SIGKILL the process's whole session (it was started as a session leader)."""
-        with suppress(ProcessLookupError):
-            os.killpg(self.popen.pid, signal.SIGKILL)
-        return self.popen.wait(timeout=STOP_TIMEOUT_S)
-
-    def wait_for_output(self, text: str, timeout_s: float = DEFAULT_TIMEOUT_S) -> None:
-        """Wait until the process has printed text; fail early if it exits without."""
-
-        def seen() -> bool:
-            if text in self.output():
-                return True
-            if not self.running():
-                msg = f'{self.name} exited ({self.popen.returncode}) before printing {text!r}:\n'
-                raise WaitTimeoutError(msg + self.output())
-            return False
-
-        wait_until(seen, f'{self.name} to print {text!r}', timeout_s)
-
-
-class ProcessGroup:
-    """Starts processes and, on exit, stops every one still running (last started first)."""
+class ProcessGroup(processes.ProcessGroup):
+    """A process group whose children run in this test process's isolated ROS domain."""
 
     def __init__(self, log_dir: Path) -> None:
-        self.log_dir = log_dir
-        self.processes: list[RosProcess] = []
-
-    def start(
-        self, name: str, argv: Sequence[str], env: Mapping[str, str] | None = None
-    ) -> RosProcess:
-        """Start argv as a new session in the isolated environment, logging to log_dir."""
-        log_path = self.log_dir / f'{name}.log'
-        with log_path.open('wb') as log:
-            popen = subprocess.Popen(
-                list(argv),
-                env=ros_env(env),
-                stdin=subprocess.DEVNULL,
-                stdout=log,
-                stderr=subprocess.STDOUT,
-                cwd=REPO_ROOT,
-                start_new_session=True,
-            )
-        process = RosProcess(name, popen, log_path)
-        self.processes.append(process)
-        return process
-
-    def stop_all(self) -> None:
-        """Stop every process, then SIGKILL anything left in their sessions."""
-        for process in reversed(self.processes):
-            try:
-                process.stop()
-            finally:
-                with suppress(ProcessLookupError):
-                    os.killpg(process.pid, signal.SIGKILL)
-
-    def __enter__(self) -> Self:
-        """Return the group."""
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        """Stop everything started."""
-        self.stop_all()
+        super().__init__(log_dir, ros_env(), REPO_ROOT)
 
 
 class GraphProbe:

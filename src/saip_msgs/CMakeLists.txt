@@ -7,6 +7,7 @@ find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/ContactStatus.msg"
   "msg/LinkStatus.msg"
   "msg/SaipState.msg"
   "msg/TorqueCommand.msg"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+
 from saip_msgs.msg import LinkStatus, SaipState, TorqueCommand
 
 JOINTS = [f"j{i}" for i in range(7)]

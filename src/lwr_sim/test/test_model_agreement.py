@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
+
 from lwr_sim.description import BASE_FRAME, JOINT_NAMES, TOOL_FRAME, urdf_path
 
 N_SAMPLES = 25

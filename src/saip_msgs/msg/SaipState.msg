@@ -41,7 +41,7 @@ geometry_msgs/Pose tool_pose   # measured tool pose H_t^0 in the base frame [m]
 geometry_msgs/Pose target_pose # desired pose H_d^0 in the base frame [m]
 float64 position_error         # |p_t - p_d| [m]
 float64 orientation_error      # rotation angle of R_t^d [rad]
-geometry_msgs/Wrench spring_wrench  # elastic wrench in the base frame [N, N*m]
+geometry_msgs/Wrench spring_wrench  # elastic wrench on the tool, at its origin, base-frame axes [N, N*m]
 
 # Cost of this control step [s].
 float64 compute_time

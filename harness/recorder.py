@@ -1,0 +1,451 @@
+"""Record ROS 2 topics into a rosbag2 bag where rosbag2 does not exist (embedded environment).
+
+Why: the PyPI wheels of ROS 2 Jazzy have rclpy but no rosbag2. This recorder takes the raw
+CDR bytes of rclpy subscriptions (``raw=True``) and writes them unchanged, stamped with their
+receive time (``time.time_ns()``, the system clock, as rosbag2 without ``--use-sim-time``),
+through the ``rosbags`` writer: bag format version 8 (Jazzy's), MCAP storage by default
+(Jazzy's default) or sqlite3. A system ``ros2 bag info`` / ``ros2 bag play`` and Foxglove read it.
+
+Usage::
+
+    python -m harness.recorder -o OUT_DIR [-s mcap|sqlite3] (TOPIC... | -a)
+
+rosbag2 behaviour reproduced (read from rosbag2, not copied):
+
+- Late discovery: the graph is polled every ``--polling-interval`` ms (rosbag2: 100 ms); a
+  wanted topic is subscribed once it has a publisher, since only then are its type and QoS known.
+- QoS adaptation: reliable only if every publisher offers reliable, transient-local only if
+  every publisher does; depth 1000 so that a 1 kHz stream survives executor hiccups. A
+  publisher appearing later whose offer the subscription cannot match is reported, not
+  resubscribed (rosbag2 does the same).
+- The publishers' offered QoS profiles are stored per topic (MCAP channel metadata
+  ``offered_qos_profiles`` and metadata.yaml, integer-coded as version 8 wants): ``ros2 bag play``
+  rebuilds its publishers' QoS from them.
+- Message definitions are embedded (MCAP schema encoding ``ros2msg``, message encoding ``cdr``,
+  profile ``ros2``): standard types from rosbags' Jazzy typestore, any other type from
+  ``<prefix>/share/<pkg>/msg/<Name>.msg`` on AMENT_PREFIX_PATH, nested types resolved recursively.
+  The RIHS01 hash is compared with the one the publisher advertises; a mismatch is reported.
+- ``--all`` skips hidden topics (a name part starting with ``_``), as rosbag2 does.
+
+Stopping: SIGINT and SIGTERM close the writer (MCAP summary and footer, metadata.yaml) and
+print the messages recorded per topic (metadata.yaml holds the same counts, so there is no
+separate JSON sidecar).
+
+SIGKILL: nothing is finalised, there is no metadata.yaml. With MCAP the file keeps its header
+and every chunk written so far, each followed by its message indexes (a topic's schema and
+channel records are in the chunk that was open when it was subscribed); the summary and footer
+are missing. A streaming MCAP reader (or ``mcap recover``) reads those chunks; rosbags' Reader
+and ``ros2 bag info`` do not open the bag as it is. rosbags closes a chunk at 1 MiB; this
+recorder also closes the open chunk and flushes the file every ``--flush-interval`` seconds
+(default 1 s), so a SIGKILL loses at most the last interval (or 1 MiB), plus what was still
+queued in DDS. With sqlite3 the transaction is committed at each flush: the database keeps
+every row up to the last flush. The flush uses rosbags 0.11 storage internals
+(``McapWriter.close_chunk``, ``Sqlite3Writer.conn``); the SIGKILL test catches a change of
+them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from datetime import datetime
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import rclpy
+from rclpy.duration import Duration
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
+from rosbags.interfaces import (
+    Nodetype,
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
+from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+from rosbags.rosbag2.storage_mcap import McapWriter
+from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from rclpy.topic_endpoint_info import TopicEndpointInfo
+    from rosbags.interfaces import Connection
+    from rosbags.interfaces.typing import Fielddefs, Typesdict
+    from rosbags.typesys.store import Typestore
+
+BAG_VERSION = 8
+"""rosbag2 metadata version written by Jazzy (9 is Kilted's)."""
+SUBSCRIPTION_DEPTH = 1000
+STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+
+
+class RecorderError(Exception):
+    """The recorder cannot do what was asked."""
+
+
+class TypeResolutionError(RecorderError):
+    """A message type has no usable definition or Python class."""
+
+
+# --- message types -------------------------------------------------------------------------
+
+
+def ament_prefixes() -> list[Path]:
+    """Prefixes of AMENT_PREFIX_PATH, in search order."""
+    return [Path(p) for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
+
+
+def split_type(msgtype: str) -> tuple[str, str, str]:
+    """'pkg/msg/Name' -> ('pkg', 'msg', 'Name')."""
+    parts = msgtype.split('/')
+    if len(parts) != 3 or not all(parts):
+        msg = f'message type {msgtype!r} is not of the form pkg/msg/Name'
+        raise TypeResolutionError(msg)
+    return parts[0], parts[1], parts[2]
+
+
+def find_msg_file(msgtype: str, prefixes: Sequence[Path]) -> Path:
+    """The first ``<prefix>/share/<pkg>/<kind>/<Name>.msg`` for msgtype."""
+    pkg, kind, name = split_type(msgtype)
+    for prefix in prefixes:
+        path = prefix / 'share' / pkg / kind / f'{name}.msg'
+        if path.is_file():
+            return path
+    msg = f'no {pkg}/{kind}/{name}.msg for {msgtype!r} under prefixes {[str(p) for p in prefixes]}'
+    raise TypeResolutionError(msg)
+
+
+def nested_type_names(fields: Fielddefs) -> list[str]:
+    """Names of the message types used by fields (scalars, arrays and sequences)."""
+    names = []
+    for _, desc in fields:
+        node, arg = desc[1][0] if desc[0] in (Nodetype.ARRAY, Nodetype.SEQUENCE) else desc
+        if node == Nodetype.NAME:
+            names.append(arg)
+    return names
+
+
+def ensure_registered(typestore: Typestore, msgtype: str, prefixes: Sequence[Path]) -> None:
+    """Register msgtype and every nested type the typestore lacks, from their .msg files."""
+    found: Typesdict = {}
+    pending = [msgtype]
+    while pending:
+        name = pending.pop()
+        if name in typestore.fielddefs or name in found:
+            continue
+        found.update(get_types_from_msg(find_msg_file(name, prefixes).read_text(), name))
+        pending.extend(nested_type_names(found[name][1]))
+    if found:
+        typestore.register(found)
+
+
+def import_message_class(msgtype: str) -> type:
+    """The generated Python class of msgtype, which rclpy needs to subscribe (even raw)."""
+    pkg, kind, name = split_type(msgtype)
+    try:
+        return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
+    except (ImportError, AttributeError) as err:
+        msg = f'no Python class for {msgtype!r} ({err}); is its package built and sourced?'
+        raise TypeResolutionError(msg) from err
+
+
+# --- QoS -----------------------------------------------------------------------------------
+
+
+def adapted_qos(offers: Sequence[QoSProfile]) -> QoSProfile:
+    """The request that matches every offer (rosbag2's adapt_request_to_offers)."""
+    reliable = all(o.reliability == ReliabilityPolicy.RELIABLE for o in offers)
+    latched = bool(offers) and all(o.durability == DurabilityPolicy.TRANSIENT_LOCAL for o in offers)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=SUBSCRIPTION_DEPTH,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )
+
+
+def qos_time(duration: Duration) -> QosTime:
+    """rclpy Duration -> (sec, nsec); infinite stays RMW_DURATION_INFINITE."""
+    sec, nsec = divmod(duration.nanoseconds, 10**9)
+    return QosTime(sec, nsec)
+
+
+def bag_qos(offer: QoSProfile) -> Qos:
+    """An offered profile as rosbags stores it (rmw's integer codes)."""
+    return Qos(
+        QosHistory(int(offer.history)),
+        offer.depth,
+        QosReliability(int(offer.reliability)),
+        QosDurability(int(offer.durability)),
+        qos_time(offer.deadline),
+        qos_time(offer.lifespan),
+        QosLiveliness(int(offer.liveliness)),
+        qos_time(offer.liveliness_lease_duration),
+        offer.avoid_ros_namespace_conventions,
+    )
+
+
+def matches(request: QoSProfile, offers: Sequence[QoSProfile]) -> bool:
+    """Whether request still matches every offer (reliability and durability)."""
+    adapted = adapted_qos(offers)
+    reliability_ok = (
+        request.reliability == ReliabilityPolicy.BEST_EFFORT
+        or adapted.reliability == ReliabilityPolicy.RELIABLE
+    )
+    durability_ok = (
+        request.durability == DurabilityPolicy.VOLATILE
+        or adapted.durability == DurabilityPolicy.TRANSIENT_LOCAL
+    )
+    return reliability_ok and durability_ok
+
+
+# --- storage -------------------------------------------------------------------------------
+
+
+def flush_storage(writer: Writer) -> None:
+    """Make everything written so far survive a SIGKILL (see the module docstring)."""
+    storage = writer.storage
+    if isinstance(storage, McapWriter):
+        if storage.chunk.bio.tell():
+            storage.close_chunk()
+        storage.bio.flush()
+    elif isinstance(storage, Sqlite3Writer):
+        storage.conn.commit()
+
+
+def message_counts(writer: Writer) -> dict[str, int]:
+    """Messages written per topic."""
+    return {conn.topic: writer.counts[conn.id] for conn in writer.connections}
+
+
+# --- node ----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RecordOptions:
+    """What to record, where, and how often to poll and flush."""
+
+    output: Path
+    topics: frozenset[str]
+    record_all: bool
+    storage: StoragePlugin
+    polling_interval_s: float
+    flush_interval_s: float
+
+
+@dataclass
+class Subscribed:
+    """A recorded topic: its bag connection, the QoS requested and the publishers seen."""
+
+    connection: Connection
+    request: QoSProfile
+    publisher_count: int
+
+
+class Recorder(Node):
+    """Subscribes to wanted topics as they appear and writes their raw messages to a bag."""
+
+    def __init__(self, writer: Writer, options: RecordOptions) -> None:
+        super().__init__(f'harness_recorder_{os.getpid()}')
+        self._writer = writer
+        self._options = options
+        self._typestore = get_typestore(Stores.ROS2_JAZZY)
+        self._prefixes = ament_prefixes()
+        self.subscribed: dict[str, Subscribed] = {}
+        self._skipped: set[str] = set()
+        self.create_timer(options.polling_interval_s, self._discover)
+        self.create_timer(options.flush_interval_s, lambda: flush_storage(writer))
+        self._discover()
+
+    def _wanted(self, topic: str) -> bool:
+        if self._options.record_all:
+            return not topic_or_service_is_hidden(topic)
+        return topic in self._options.topics
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.subscribed:
+                self._check_new_publishers(topic)
+            elif topic not in self._skipped and self._wanted(topic):
+                publishers = self.get_publishers_info_by_topic(topic)
+                if publishers:
+                    self._subscribe(topic, types, publishers)
+
+    def _subscribe(
+        self, topic: str, types: Sequence[str], publishers: Sequence[TopicEndpointInfo]
+    ) -> None:
+        msgtype = types[0]
+        if len(types) > 1:
+            self.get_logger().warning(f'{topic} has several types {list(types)}; using {msgtype}')
+        try:
+            msg_class = import_message_class(msgtype)
+            ensure_registered(self._typestore, msgtype, self._prefixes)
+        except TypeResolutionError as err:
+            self.get_logger().error(f'not recording {topic}: {err}')
+            self._skipped.add(topic)
+            return
+        offers = [p.qos_profile for p in publishers]
+        connection = self._writer.add_connection(
+            topic,
+            msgtype,
+            typestore=self._typestore,
+            offered_qos_profiles=[bag_qos(o) for o in offers],
+        )
+        self._check_hash(topic, connection.digest, publishers)
+        request = adapted_qos(offers)
+        write = self._writer.write
+
+        def on_message(data: bytes) -> None:
+            write(connection, time.time_ns(), data)
+
+        self.create_subscription(msg_class, topic, on_message, request, raw=True)
+        self.subscribed[topic] = Subscribed(connection, request, len(publishers))
+        self.get_logger().info(f"Subscribed to topic '{topic}' ({msgtype})")
+
+    def _check_hash(
+        self, topic: str, digest: str, publishers: Sequence[TopicEndpointInfo]
+    ) -> None:
+        for publisher in publishers:
+            advertised = str(publisher.topic_type_hash)
+            if advertised.startswith('RIHS01_') and advertised != digest:
+                self.get_logger().warning(
+                    f'{topic}: definition hash {digest} in the bag differs from {advertised} '
+                    f'advertised by {publisher.node_name}; the bag may not decode'
+                )
+
+    def _check_new_publishers(self, topic: str) -> None:
+        entry = self.subscribed[topic]
+        count = self.count_publishers(topic)
+        if count == entry.publisher_count:
+            return
+        entry.publisher_count = count
+        offers = [p.qos_profile for p in self.get_publishers_info_by_topic(topic)]
+        if not matches(entry.request, offers):
+            self.get_logger().warning(
+                f'{topic}: a new publisher offers QoS the recording subscription '
+                f'({entry.request.reliability.name}, {entry.request.durability.name}) '
+                'cannot match; its messages are not recorded'
+            )
+
+
+# --- process -------------------------------------------------------------------------------
+
+
+def install_stop_handlers() -> threading.Event:
+    """An event set by SIGINT or SIGTERM (rclpy's own handlers are disabled)."""
+    stop = threading.Event()
+
+    def on_signal(signum: int, frame: object) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    return stop
+
+
+def record(options: RecordOptions, stop: threading.Event) -> dict[str, int]:
+    """Record until stop is set; return the messages written per topic."""
+    writer = Writer(options.output, version=BAG_VERSION, storage_plugin=options.storage)
+    writer.open()
+    try:
+        spin_recorder(writer, options, stop)
+    finally:
+        writer.close()
+    return message_counts(writer)
+
+
+def spin_recorder(writer: Writer, options: RecordOptions, stop: threading.Event) -> None:
+    """Run a Recorder node on its own rclpy context until stop is set."""
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    executor = SingleThreadedExecutor()
+    node = None
+    try:
+        node = Recorder(writer, options)
+        executor.add_node(node)
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=0.1)
+    finally:
+        executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def default_output() -> Path:
+    """rosbag2's default bag name: rosbag2_YYYY_MM_DD-HH_MM_SS."""
+    return Path(datetime.now().strftime('rosbag2_%Y_%m_%d-%H_%M_%S'))
+
+
+def parse_args(argv: Sequence[str]) -> RecordOptions:
+    """Command line (rosbag2's option names where they exist) -> RecordOptions."""
+    parser = argparse.ArgumentParser(
+        prog='python -m harness.recorder', description='Record topics into a rosbag2 bag.'
+    )
+    parser.add_argument('topics', nargs='*', help='topics to record')
+    parser.add_argument('-a', '--all', action='store_true', help='record all visible topics')
+    parser.add_argument('-o', '--output', type=Path, help='bag directory (must not exist)')
+    parser.add_argument('-s', '--storage', choices=sorted(STORAGES), default='mcap')
+    parser.add_argument(
+        '-p', '--polling-interval', type=int, default=100, metavar='MS',
+        help='graph polling period for late-appearing publishers, ms (default 100)',
+    )
+    parser.add_argument(
+        '--flush-interval', type=float, default=1.0, metavar='S',
+        help='close the open chunk and flush every S seconds (default 1.0)',
+    )
+    args = parser.parse_args(argv)
+    if args.all == bool(args.topics):
+        parser.error('give either topics or --all')
+    if args.polling_interval <= 0 or args.flush_interval <= 0:
+        parser.error(
+            f'intervals must be positive: -p {args.polling_interval}, '
+            f'--flush-interval {args.flush_interval}'
+        )
+    return RecordOptions(
+        output=args.output or default_output(),
+        topics=frozenset(args.topics),
+        record_all=args.all,
+        storage=STORAGES[args.storage],
+        polling_interval_s=args.polling_interval / 1000,
+        flush_interval_s=args.flush_interval,
+    )
+
+
+def report(options: RecordOptions, counts: dict[str, int]) -> None:
+    """Print messages per topic, and the requested topics never seen."""
+    print(f'Recorded {sum(counts.values())} messages to {options.output}')
+    for topic, count in sorted(counts.items()):
+        print(f'  {topic}: {count}')
+    for topic in sorted(options.topics - counts.keys()):
+        print(f'  {topic}: never discovered (no publisher)', file=sys.stderr)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; 0 after a clean stop, 1 if the bag cannot be created."""
+    options = parse_args(sys.argv[1:] if argv is None else argv)
+    stop = install_stop_handlers()
+    try:
+        counts = record(options, stop)
+    except WriterError as err:
+        print(f'harness.recorder: {err}', file=sys.stderr)
+        return 1
+    report(options, counts)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,208 @@
+"""Drive the running system over DDS only: topics, parameter services, simulator services.
+
+The demo, the experiments and the end-to-end tests talk to the real nodes exactly as a user
+would with ``ros2 topic pub``, ``ros2 param set`` and ``ros2 service call``: through a client
+node in its own rclpy context whose executor spins in a background thread, so calls block the
+caller, never the callbacks. Nothing here knows the controller's internals.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Sequence
+from contextlib import suppress
+from typing import Any, Self
+
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.context import Context
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
+from std_srvs.srv import SetBool, Trigger
+
+from harness.processes import DEFAULT_TIMEOUT_S, WaitTimeoutError, wait_until
+from saip_msgs.srv import ApplyPush, SetPhantomPose
+
+BASE_FRAME = "lwr_base_link"
+COLLECT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class HarnessCallError(RuntimeError):
+    """A service or parameter call failed; the message says which and why."""
+
+
+class Collector:
+    """Every message of one topic, in arrival order (appended by the executor thread)."""
+
+    def __init__(self) -> None:
+        self.messages: list[Any] = []
+        self._lock = threading.Lock()
+
+    def add(self, msg: Any) -> None:
+        with self._lock:
+            self.messages.append(msg)
+
+    def snapshot(self) -> list[Any]:
+        """A copy of what arrived so far."""
+        with self._lock:
+            return list(self.messages)
+
+    def __len__(self) -> int:
+        with self._lock:
+            return len(self.messages)
+
+
+class SystemClient:
+    """A client node for the running system; use as a context manager."""
+
+    def __init__(self, name: str = "saip_harness") -> None:
+        self._context = Context()
+        rclpy.init(context=self._context, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = Node(name, context=self._context, start_parameter_services=False)
+        self._executor = SingleThreadedExecutor(context=self._context)
+        self._executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, name=f"{name}_spin", daemon=True)
+        self._thread.start()
+        self._publishers: dict[str, Any] = {}
+        self._param_clients: dict[str, AsyncParameterClient] = {}
+
+    def _spin(self) -> None:
+        with suppress(ExternalShutdownException):  # close() shuts the context down
+            while self._context.ok():
+                self._executor.spin_once(timeout_sec=0.05)
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Stop spinning, destroy the node, shut the context down."""
+        self._context.try_shutdown()
+        self._thread.join(timeout=5.0)
+        self._executor.shutdown()
+        self.node.destroy_node()
+
+    # --- topics ----------------------------------------------------------------------------
+
+    def collect(self, msg_type: type, topic: str, qos: QoSProfile = COLLECT_QOS) -> Collector:
+        """Start collecting every message of a topic."""
+        collector = Collector()
+        self.node.create_subscription(msg_type, topic, collector.add, qos)
+        return collector
+
+    def publish(self, msg_type: type, topic: str, msg: Any) -> None:
+        """Publish one message (reliable, depth 10, like ``ros2 topic pub --once``)."""
+        pub = self._publishers.get(topic)
+        if pub is None:
+            pub = self.node.create_publisher(msg_type, topic, 10)
+            self._publishers[topic] = pub
+            wait_until(lambda: pub.get_subscription_count() > 0, f"a subscriber on {topic}")
+        pub.publish(msg)
+
+    def send_pose(
+        self, xyz: Sequence[float], quat_xyzw: Sequence[float] = (0.0, 0.0, 0.0, 1.0),
+        topic: str = "/saip_controller/target_pose", frame: str = BASE_FRAME,
+    ) -> None:
+        """Send a pose setpoint [m] in the base frame."""
+        msg = PoseStamped()
+        msg.header.frame_id = frame
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        p, o = msg.pose.position, msg.pose.orientation
+        p.x, p.y, p.z = (float(v) for v in xyz)
+        o.x, o.y, o.z, o.w = (float(v) for v in quat_xyzw)
+        self.publish(PoseStamped, topic, msg)
+
+    def wait_for_messages(
+        self, collector: Collector, count: int, timeout_s: float = DEFAULT_TIMEOUT_S
+    ) -> list[Any]:
+        """Wait until a collector holds at least count messages; return them."""
+        wait_until(lambda: len(collector) >= count, f"{count} messages", timeout_s)
+        return collector.snapshot()
+
+    # --- parameters ------------------------------------------------------------------------
+
+    def _param_client(self, node: str) -> AsyncParameterClient:
+        client = self._param_clients.get(node)
+        if client is None:
+            client = AsyncParameterClient(self.node, node)
+            if not client.wait_for_services(timeout_sec=DEFAULT_TIMEOUT_S):
+                raise HarnessCallError(f"parameter services of {node} not found")
+            self._param_clients[node] = client
+        return client
+
+    def set_parameters(self, node: str, **values: Any) -> list[SetParametersResult]:
+        """Set parameters through the standard service (what ``ros2 param set`` calls)."""
+        client = self._param_client(node)
+        params = [Parameter(name, value=value) for name, value in values.items()]
+        response = self._wait(client.set_parameters(params), f"set_parameters on {node}")
+        return list(response.results)
+
+    def get_parameter(self, node: str, name: str) -> Any:
+        """One parameter's value through the standard service."""
+        response = self._wait(self._param_client(node).get_parameters([name]),
+                              f"get_parameters on {node}")
+        return Parameter.from_parameter_msg(ParameterMsg(name=name, value=response.values[0])).value
+
+    # --- services --------------------------------------------------------------------------
+
+    def call(self, srv_type: type, service: str, request: Any,
+             timeout_s: float = DEFAULT_TIMEOUT_S) -> Any:
+        """Call a service and wait for its response."""
+        client = self.node.create_client(srv_type, service)
+        try:
+            if not client.wait_for_service(timeout_sec=timeout_s):
+                raise HarnessCallError(f"service {service} not available")
+            return self._wait(client.call_async(request), service, timeout_s)
+        finally:
+            self.node.destroy_client(client)
+
+    def sim(self, service: str, data: bool | None = None) -> Any:
+        """Call one of lwr_sim's Trigger/SetBool services (reset, step; pause with data)."""
+        if data is None:
+            return self._checked(self.call(Trigger, f"/lwr_sim/{service}", Trigger.Request()))
+        return self._checked(
+            self.call(SetBool, f"/lwr_sim/{service}", SetBool.Request(data=data))
+        )
+
+    def move_phantom(self, xyz: Sequence[float]) -> None:
+        """Move the phantom's anchor [m] in the base frame."""
+        req = SetPhantomPose.Request()
+        req.position.x, req.position.y, req.position.z = (float(v) for v in xyz)
+        self._checked(self.call(SetPhantomPose, "/lwr_sim/set_phantom_pose", req))
+
+    def push(self, link: str, force: Sequence[float], duration_s: float) -> None:
+        """Push a link with a force [N] in the base frame for a while (a human's push)."""
+        req = ApplyPush.Request(link=link, duration=float(duration_s))
+        f = req.wrench.force
+        f.x, f.y, f.z = (float(v) for v in force)
+        self._checked(self.call(ApplyPush, "/lwr_sim/apply_push", req))
+
+    @staticmethod
+    def _checked(response: Any) -> Any:
+        if not response.success:
+            raise HarnessCallError(response.message)
+        return response
+
+    def _wait(self, future: Future, what: str, timeout_s: float = DEFAULT_TIMEOUT_S) -> Any:
+        try:
+            wait_until(future.done, what, timeout_s)
+        except WaitTimeoutError:
+            future.cancel()
+            raise
+        return future.result()
+
+
+def sleep_sim(collector: Collector, seconds: float, period_s: float = 0.001) -> None:
+    """Wait until a 1 kHz topic has delivered ``seconds`` of simulated time more."""
+    start = len(collector)
+    wait_until(lambda: len(collector) - start >= round(seconds / period_s),
+               f"{seconds} s of simulated time", max(DEFAULT_TIMEOUT_S, 20 * seconds))

@@ -1,0 +1,382 @@
+"""FRI link semantics of the KUKA KRC, without MuJoCo or ROS: modes, quality, watchdog, limits.
+
+What is reproduced (Schreiber et al., "The Fast Research Interface for the KUKA Lightweight
+Robot", ICRA 2010 workshop; public ``friComm.h``; see shared/notes/lwr4plus-and-fri.md):
+
+- One cycle (``cycle_time``, 1 ms by default): the robot sends a state, the remote side answers
+  with a torque command carrying the stamp of the state it answers. An answer that arrives
+  before the next cycle boundary (``tick``) is *in time*; otherwise the cycle is *missed*.
+- Two modes: MONITOR (data only, no torque applied, arm on its brakes) and COMMAND.
+- Quality UNACCEPTABLE=0 / BAD=1 / OK=2 / PERFECT=3 from the last ``quality_window`` cycles
+  (FRI: last 100 packets): answer rate, mean latency and jitter (latency standard deviation),
+  thresholds as fractions of the cycle time. Latencies of late answers count too, as long as
+  their cycle is still in the window. Before the window has filled, the cycles not yet
+  seen count as unanswered, so quality climbs from UNACCEPTABLE at start-up as on the real link.
+- A missed cycle in COMMAND mode is bridged by holding the previous command (FRI extrapolates
+  the previous command; for a torque command the zero-order hold is that extrapolation).
+- ``max_consecutive_misses`` missed cycles, quality at or below ``quality_drop_level``, or a
+  limit violation (joint speed above its URDF limit, or a joint moving further beyond its
+  range) force MONITOR mode and the safe state (brakes), with a reason.
+- COMMAND mode is (re-)entered only after ``command_mode_entry_cycles`` consecutive cycles of
+  quality >= OK ending with an in-time answer (FRI: "adequate timing for a while").
+- Commands are saturated at the axis effort limits; non-finite or wrong-length commands are
+  rejected and counted (the cycle then counts as missed unless a valid answer follows).
+
+Time is always an argument (seconds of any monotonic clock), never read here, so the same code
+serves a wall-clock-paced node and a lockstep node.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Hashable, Sequence
+from dataclasses import dataclass
+from enum import Enum, IntEnum
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lwr_sim.sim_parameters import SimParameters
+
+
+class Mode(IntEnum):
+    """FRI state, numbered as ``FRI_STATE_MON`` / ``FRI_STATE_CMD`` in ``friComm.h``."""
+
+    MONITOR = 1
+    COMMAND = 2
+
+
+class Quality(IntEnum):
+    """FRI link quality (``friComm.h``): commanding is not allowed at UNACCEPTABLE."""
+
+    UNACCEPTABLE = 0
+    BAD = 1
+    OK = 2
+    PERFECT = 3
+
+
+class StopReason(Enum):
+    """Why the link is in MONITOR mode (NONE while commanding)."""
+
+    NONE = "none"
+    STARTUP = "startup"
+    COMMAND_TIMEOUT = "command_timeout"
+    QUALITY = "quality"
+    VELOCITY_LIMIT = "velocity_limit"
+    POSITION_LIMIT = "position_limit"
+
+
+class CommandVerdict(Enum):
+    """What ``FriLink.on_command`` did with a command."""
+
+    ACCEPTED = "accepted"
+    LATE = "late"
+    DUPLICATE = "duplicate"
+    UNKNOWN_STAMP = "unknown_stamp"
+    REJECTED = "rejected"
+
+
+class FriError(ValueError):
+    """Invalid use of the link (e.g. limits of the wrong size); names the offending value."""
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Axis limits read from the URDF: positions [rad], speeds [rad/s], torques [N*m]."""
+
+    names: tuple[str, ...]
+    lower: tuple[float, ...]
+    upper: tuple[float, ...]
+    velocity: tuple[float, ...]
+    effort: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        n = len(self.names)
+        for label in ("lower", "upper", "velocity", "effort"):
+            values = getattr(self, label)
+            if len(values) != n or not all(math.isfinite(v) for v in values):
+                raise FriError(f"JointLimits.{label} = {values!r}: need {n} finite values")
+        for name, lo, hi, v, e in zip(self.names, self.lower, self.upper, self.velocity,
+                                      self.effort, strict=True):
+            if not (lo < hi and v > 0.0 and e > 0.0):
+                raise FriError(f"JointLimits of {name}: need lower < upper and positive "
+                               f"velocity and effort, got {lo}, {hi}, {v}, {e}")
+
+
+@dataclass(frozen=True)
+class CycleDecision:
+    """What the robot does in the cycle just closed by ``FriLink.tick``.
+
+    ``tau`` [N*m] is the torque to command (saturated; zeros while braking); the robot adds
+    gravity compensation itself. ``braking``: the safe state, brakes closed, drives off.
+    """
+
+    cycle: int
+    mode: Mode
+    quality: Quality
+    tau: NDArray[np.float64]
+    braking: bool
+    answered: bool
+    bridged: bool
+    saturated: bool
+    mode_changed: bool
+    reason: StopReason
+    consecutive_misses: int
+    total_misses: int
+
+
+@dataclass(frozen=True)
+class LinkStatus:
+    """Link statistics over the quality window; latencies and jitter in s."""
+
+    mode: Mode
+    quality: Quality
+    reason: StopReason
+    last_fault: str
+    cycles: int
+    answered: int
+    consecutive_misses: int
+    total_misses: int
+    bridged: int
+    late: int
+    duplicates: int
+    unknown_stamps: int
+    rejected: int
+    saturated: int
+    faults: int
+    answer_rate: float
+    miss_rate: float
+    latency_mean: float
+    latency_p50: float
+    latency_p99: float
+    latency_max: float
+    jitter: float
+
+
+_DROP_LEVELS = {"UNACCEPTABLE": Quality.UNACCEPTABLE, "BAD": Quality.BAD}
+
+
+class FriLink:
+    """The KRC side of the FRI link for one robot.
+
+    Per cycle the node calls ``state_sent(stamp, now)`` when it publishes a state and
+    ``tick(now, q, qd)`` at the next cycle boundary; ``on_command`` whenever a command
+    arrives. ``tick`` returns the ``CycleDecision`` to apply to the plant.
+    """
+
+    def __init__(self, params: SimParameters, limits: JointLimits) -> None:
+        self._p = params
+        self._limits = limits
+        self._n = len(limits.names)
+        self._effort = np.asarray(limits.effort, dtype=float)
+        self._velocity = np.asarray(limits.velocity, dtype=float)
+        self._lower = np.asarray(limits.lower, dtype=float)
+        self._upper = np.asarray(limits.upper, dtype=float)
+        self._drop_level = _DROP_LEVELS[params.quality_drop_level]
+        window = params.quality_window
+        self._in_time = np.zeros(window, dtype=bool)
+        self._latency = np.full(window, np.nan)
+        self._mode = Mode.MONITOR
+        self._reason = StopReason.STARTUP
+        self._last_fault = ""
+        self._quality = Quality.UNACCEPTABLE
+        self._cycle = 0
+        self._pending: Hashable | None = None
+        self._sent: dict[Hashable, tuple[int, float]] = {}
+        self._answer: NDArray[np.float64] | None = None
+        self._held = np.zeros(self._n)
+        self._good_streak = 0
+        self._counts = dict.fromkeys(
+            ("answered", "consecutive_misses", "total_misses", "bridged", "late", "duplicates",
+             "unknown_stamps", "rejected", "saturated", "faults"), 0)
+
+    @property
+    def mode(self) -> Mode:
+        """Current FRI mode."""
+        return self._mode
+
+    def state_sent(self, stamp: Hashable, now: float) -> None:
+        """Register the state just published with ``stamp`` at time ``now`` [s].
+
+        Its answer is in time if it arrives before the next ``tick``.
+        """
+        if stamp in self._sent:
+            raise FriError(f"state stamp {stamp!r} was already sent")
+        self._pending = stamp
+        self._answer = None
+        self._sent[stamp] = (self._cycle, now)
+        while len(self._sent) > len(self._in_time):
+            del self._sent[next(iter(self._sent))]
+
+    def on_command(self, stamp: Hashable, tau: Sequence[float] | NDArray[np.float64],
+                   now: float) -> CommandVerdict:
+        """Receive a torque command [N*m] answering the state ``stamp``, at time ``now`` [s]."""
+        tau_array = np.asarray(tau, dtype=float)
+        if tau_array.shape != (self._n,) or not np.all(np.isfinite(tau_array)):
+            self._counts["rejected"] += 1
+            return CommandVerdict.REJECTED
+        sent = self._sent.get(stamp)
+        if sent is None:
+            self._counts["unknown_stamps"] += 1
+            return CommandVerdict.UNKNOWN_STAMP
+        cycle, sent_time = sent
+        latency = max(0.0, now - sent_time)
+        if stamp != self._pending:
+            self._counts["late"] += 1
+            if self._cycle - cycle < len(self._in_time):  # its slot is not reused yet
+                self._latency[cycle % len(self._in_time)] = latency
+            return CommandVerdict.LATE
+        if self._answer is not None:
+            self._counts["duplicates"] += 1
+            return CommandVerdict.DUPLICATE
+        self._answer = tau_array.copy()
+        self._latency[cycle % len(self._in_time)] = latency
+        return CommandVerdict.ACCEPTED
+
+    def tick(self, now: float, q: NDArray[np.float64] | None = None,
+             qd: NDArray[np.float64] | None = None) -> CycleDecision:
+        """Close the cycle at time ``now`` [s] and decide the torque for the next one.
+
+        ``q`` [rad] and ``qd`` [rad/s], the measured state, feed the limit monitoring.
+        """
+        del now  # the cycle boundary is the deadline; time only enters through latencies
+        answered = self._close_cycle()
+        self._quality = self._compute_quality()
+        violation = self._limit_violation(q, qd)
+        previous_mode = self._mode
+        if self._mode is Mode.COMMAND:
+            if violation is not None:
+                self._stop(*violation)
+            elif self._counts["consecutive_misses"] >= self._p.max_consecutive_misses:
+                self._stop(StopReason.COMMAND_TIMEOUT,
+                           f"{self._counts['consecutive_misses']} consecutive missed cycles")
+            elif self._quality <= self._drop_level:
+                self._stop(StopReason.QUALITY, f"quality {self._quality.name}")
+        else:
+            good = self._quality >= Quality.OK and violation is None
+            self._good_streak = self._good_streak + 1 if good else 0
+            if answered and self._good_streak >= self._p.command_mode_entry_cycles:
+                self._mode = Mode.COMMAND
+                self._reason = StopReason.NONE
+        saturated = False
+        bridged = False
+        if self._mode is Mode.COMMAND:
+            if answered and self._answer is not None:
+                saturated = bool(np.any(np.abs(self._answer) > self._effort))
+                self._held = np.clip(self._answer, -self._effort, self._effort)
+                self._counts["saturated"] += int(saturated)
+            else:
+                bridged = True
+                self._counts["bridged"] += 1
+            tau = self._held.copy()
+        else:
+            tau = np.zeros(self._n)
+        tau.setflags(write=False)
+        self._answer = None
+        self._pending = None
+        decision = CycleDecision(
+            cycle=self._cycle, mode=self._mode, quality=self._quality, tau=tau,
+            braking=self._mode is Mode.MONITOR, answered=answered, bridged=bridged,
+            saturated=saturated, mode_changed=self._mode is not previous_mode,
+            reason=self._reason, consecutive_misses=self._counts["consecutive_misses"],
+            total_misses=self._counts["total_misses"])
+        self._cycle += 1
+        return decision
+
+    def status(self) -> LinkStatus:
+        """Statistics of the last ``quality_window`` cycles and the running counters."""
+        latencies = self._latency[np.isfinite(self._latency)]
+        if latencies.size:
+            p50, p99 = (float(v) for v in np.percentile(latencies, [50.0, 99.0]))
+            lat_max, lat_mean = float(latencies.max()), float(latencies.mean())
+        else:
+            p50 = p99 = lat_max = lat_mean = math.inf
+        answer_rate = self._answer_rate()
+        seen = min(self._cycle, len(self._in_time))
+        misses_in_window = seen - int(self._in_time.sum())
+        c = self._counts
+        return LinkStatus(
+            mode=self._mode, quality=self._quality, reason=self._reason,
+            last_fault=self._last_fault, cycles=self._cycle, answered=c["answered"],
+            consecutive_misses=c["consecutive_misses"], total_misses=c["total_misses"],
+            bridged=c["bridged"], late=c["late"], duplicates=c["duplicates"],
+            unknown_stamps=c["unknown_stamps"], rejected=c["rejected"],
+            saturated=c["saturated"], faults=c["faults"], answer_rate=answer_rate,
+            miss_rate=misses_in_window / seen if seen else 0.0, latency_mean=lat_mean,
+            latency_p50=p50, latency_p99=p99, latency_max=lat_max, jitter=self._jitter())
+
+    def _close_cycle(self) -> bool:
+        """Record whether this cycle's state was answered in time; update the miss counters.
+
+        A cycle in which no state was sent (the first ``tick``) is neither answered nor missed.
+        """
+        slot = self._cycle % len(self._in_time)
+        answered = self._pending is not None and self._answer is not None
+        self._in_time[slot] = answered
+        if not answered:
+            self._latency[slot] = np.nan  # a late answer may still fill it in
+        if answered:
+            self._counts["answered"] += 1
+            self._counts["consecutive_misses"] = 0
+        elif self._pending is not None:
+            self._counts["total_misses"] += 1
+            self._counts["consecutive_misses"] += 1
+        return answered
+
+    def _answer_rate(self) -> float:
+        """In-time answers over the full window: unseen start-up cycles count as unanswered."""
+        return float(self._in_time.sum()) / len(self._in_time)
+
+    def _jitter(self) -> float:
+        latencies = self._latency[np.isfinite(self._latency)]
+        return float(latencies.std()) if latencies.size else math.inf
+
+    def _compute_quality(self) -> Quality:
+        latencies = self._latency[np.isfinite(self._latency)]
+        if not latencies.size:
+            return Quality.UNACCEPTABLE
+        rate = self._answer_rate()
+        latency = float(latencies.mean()) / self._p.cycle_time
+        jitter = float(latencies.std()) / self._p.cycle_time
+        p = self._p
+        for level, min_rate, max_latency, max_jitter in (
+            (Quality.PERFECT, p.answer_rate_perfect, p.latency_perfect, p.jitter_perfect),
+            (Quality.OK, p.answer_rate_ok, p.latency_ok, p.jitter_ok),
+            (Quality.BAD, p.answer_rate_bad, p.latency_bad, p.jitter_bad),
+        ):
+            if rate >= min_rate and latency <= max_latency and jitter <= max_jitter:
+                return level
+        return Quality.UNACCEPTABLE
+
+    def _limit_violation(self, q: NDArray[np.float64] | None,
+                         qd: NDArray[np.float64] | None) -> tuple[StopReason, str] | None:
+        """KRC axis monitoring: speed above the limit, or moving further out of the range."""
+        if not self._p.limit_monitoring or qd is None:
+            return None
+        qd = np.asarray(qd, dtype=float)
+        too_fast = np.flatnonzero(np.abs(qd) > self._velocity)
+        if too_fast.size:
+            i = int(too_fast[0])
+            return (StopReason.VELOCITY_LIMIT,
+                    f"{self._limits.names[i]} at {qd[i]:.3f} rad/s, limit "
+                    f"{self._velocity[i]:.3f} rad/s")
+        if q is None:
+            return None
+        q = np.asarray(q, dtype=float)
+        outward = ((q > self._upper) & (qd > 0.0)) | ((q < self._lower) & (qd < 0.0))
+        beyond = np.flatnonzero(outward)
+        if beyond.size:
+            i = int(beyond[0])
+            return (StopReason.POSITION_LIMIT,
+                    f"{self._limits.names[i]} at {q[i]:.4f} rad moving out of "
+                    f"[{self._lower[i]:.4f}, {self._upper[i]:.4f}] rad")
+        return None
+
+    def _stop(self, reason: StopReason, message: str) -> None:
+        """Fall back to MONITOR mode with the brakes closed (the FRI safe state)."""
+        self._mode = Mode.MONITOR
+        self._reason = reason
+        self._last_fault = f"{reason.value}: {message}"
+        self._good_streak = 0
+        self._counts["faults"] += 1
+        self._held = np.zeros(self._n)

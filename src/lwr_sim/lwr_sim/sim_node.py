@@ -1,0 +1,371 @@
+"""The ``lwr_sim`` node: the MuJoCo LWR 4+ behind an FRI-like link, over DDS.
+
+A thin shell: `World` (MuJoCo) and `FriLink` (FRI semantics) do the work; this node moves
+their data to and from messages. One cycle, in its own thread (never an rclpy timer, whose
+period drifts):
+
+1. ``FriLink.tick`` closes the previous cycle: the command answering the last state counts if
+   it arrived in time, otherwise the previous one is held (or the arm brakes);
+2. ``World.step`` advances the physics one cycle with that torque;
+3. the new state goes out on ``joint_states`` stamped with the simulation time, which the
+   controller echoes in its ``torque_command``.
+
+Clocking (``clock_mode``): *realtime* paces cycles against absolute wall-clock deadlines;
+*lockstep* waits after each state for the command answering it (up to ``lockstep_timeout``),
+so a run is identical whatever the machine's load. In lockstep the link sees simulated time,
+so an answer that comes before the timeout has zero latency for the quality figures.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool, Trigger
+
+from lwr_sim.description import BASE_FRAME
+from lwr_sim.fri import CommandVerdict, FriLink, Mode
+from lwr_sim.scene import Pose, Scene, SceneError, load_scene
+from lwr_sim.sim_parameters import SCHEMA, SimParameters
+from lwr_sim.world import StepResult, World, WorldError
+from saip_msgs.msg import ContactStatus, LinkStatus, TorqueCommand
+from saip_msgs.srv import ApplyPush, SetPhantomPose
+from saip_parameters import ParameterError
+from saip_parameters.ros import ParameterBinding
+
+NODE_NAME = "lwr_sim"
+NS_PER_S = 1_000_000_000
+# One state out and one command in per cycle: only the newest matters, never a backlog.
+CYCLE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+STATUS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def stamp_of(cycle: int, cycle_ns: int) -> Time:
+    """Simulation time of a cycle as a message stamp; exact integer nanoseconds."""
+    sec, nanosec = divmod(cycle * cycle_ns, NS_PER_S)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+class LwrSimNode(Node):
+    """Publishes the simulated arm's state every cycle and applies the torque commands."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        self._params = ParameterBinding(self, SCHEMA)
+        p: SimParameters = self._params.current
+        scene = load_scene(p.scene_file) if p.scene_file else Scene()
+        self._world = World(p, scene)
+        self._names = self._world.joint_names
+        self._index = {name: i for i, name in enumerate(self._names)}
+        self._cycle_ns = round(p.cycle_time * NS_PER_S)
+        self._lockstep = p.clock_mode == "lockstep"
+        self._lock = threading.Lock()  # FriLink and World: loop thread vs executor callbacks
+        self._answered = threading.Event()
+        self._running = threading.Event()
+        self._running.set()
+        self._paused = False
+        self.fatal_error: Exception | None = None
+        self._steps_requested = 0
+        self._stop = threading.Event()
+        self._reset_link(self._world.reset())
+
+        self._pub_state = self.create_publisher(JointState, "joint_states", CYCLE_QOS)
+        self._pub_clock = self.create_publisher(Clock, "/clock", CYCLE_QOS)
+        self._pub_status = self.create_publisher(LinkStatus, "~/link_status", STATUS_QOS)
+        self._pub_pose = self.create_publisher(PoseStamped, "~/tool_pose", STATUS_QOS)
+        self._pub_robot_wrench = self.create_publisher(
+            WrenchStamped, "~/contact_wrench", STATUS_QOS
+        )
+        self._pub_phantom_wrench = self.create_publisher(
+            WrenchStamped, "~/phantom_wrench", STATUS_QOS
+        )
+        self._pub_contact = self.create_publisher(ContactStatus, "~/contact_status", STATUS_QOS)
+        self.create_subscription(TorqueCommand, "torque_command", self._on_command, CYCLE_QOS)
+        self.create_service(Trigger, "~/reset", self._srv_reset)
+        self.create_service(SetBool, "~/pause", self._srv_pause)
+        self.create_service(Trigger, "~/step", self._srv_step)
+        self.create_service(SetPhantomPose, "~/set_phantom_pose", self._srv_phantom)
+        self.create_service(ApplyPush, "~/apply_push", self._srv_push)
+
+        self._state_msg = JointState(name=list(self._names))
+        self._state_msg.header.frame_id = BASE_FRAME
+        self._loop = threading.Thread(target=self._run, name="lwr_sim_cycle", daemon=True)
+        self.get_logger().info(
+            f"{len(self._names)} joints, {p.clock_mode} clock, cycle {p.cycle_time * 1e3:g} ms, "
+            f"gravity {'by the robot' if p.gravity_by_robot else 'not compensated'}, "
+            f"scene: {p.scene_file or 'arm alone'}"
+        )
+
+    def start(self) -> None:
+        """Start the cycle thread (after the executor spins, so commands are received)."""
+        self._loop.start()
+
+    def shutdown(self) -> None:
+        """Stop the cycle thread and wait for it."""
+        self._stop.set()
+        self._answered.set()
+        self._running.set()
+        if self._loop.is_alive():
+            self._loop.join(timeout=5.0)
+
+    # --- the cycle -------------------------------------------------------------------------
+
+    def _reset_link(self, result: StepResult) -> None:
+        self._link = FriLink(self._params.current, self._world.joint_limits)
+        self._result = result
+        self._cycle = 0
+
+    def _run(self) -> None:
+        try:
+            self._cycles()
+        except Exception as exc:  # a dead cycle thread must not leave a silent node behind
+            if not self.context.ok():  # shutting down (SIGINT/SIGTERM): publishers are gone
+                return
+            self.fatal_error = exc
+            self.get_logger().fatal(f"simulation cycle failed: {exc!r}; shutting down")
+            self.context.try_shutdown()
+
+    def _cycles(self) -> None:
+        period = self._params.current.cycle_time
+        self._publish_cycle()
+        deadline = time.monotonic() + period
+        while not self._stop.is_set():
+            if not self._wait_turn():
+                deadline = time.monotonic() + period  # no catch-up burst after a pause
+                continue
+            if self._lockstep:
+                self._answered.wait(self._params.current.lockstep_timeout)
+            else:
+                _sleep_until(deadline)
+                deadline += period
+                if time.monotonic() > deadline:  # overran a whole cycle: re-anchor, don't burst
+                    deadline = time.monotonic() + period
+            with self._lock:
+                now = self._link_time()
+                decision = self._link.tick(now, self._result.q, self._result.qd)
+                self._result = self._world.step(decision.tau, braking=decision.braking)
+                self._cycle += 1
+            if decision.mode_changed:
+                self._log_mode(decision.mode, decision.reason.value)
+            self._publish_cycle()
+
+    def _log_mode(self, mode: Mode, reason: str) -> None:
+        # rclpy forbids one call site logging at two severities: one call per level.
+        if mode is Mode.COMMAND:
+            self.get_logger().info("FRI link -> COMMAND")
+        else:
+            self.get_logger().error(f"FRI link -> {mode.name} ({reason})")
+
+    def _wait_turn(self) -> bool:
+        """Block while paused; True when a cycle may run (one per ``~/step`` while paused)."""
+        while self._paused and not self._stop.is_set():
+            if self._steps_requested > 0:
+                self._steps_requested -= 1
+                return True
+            self._running.wait(0.05)
+            self._running.clear()
+            if not self._paused:
+                return False
+        return not self._stop.is_set()
+
+    def _link_time(self) -> float:
+        """The time the link measures latency in: simulated in lockstep, wall otherwise."""
+        if self._lockstep:
+            return self._cycle * self._params.current.cycle_time
+        return time.monotonic()
+
+    def _publish_cycle(self) -> None:
+        r = self._result
+        stamp = stamp_of(self._cycle, self._cycle_ns)
+        key = (stamp.sec, stamp.nanosec)
+        with self._lock:
+            self._answered.clear()
+            self._link.state_sent(key, self._link_time())
+        msg = self._state_msg
+        msg.header.stamp = stamp
+        msg.position = r.q.tolist()
+        msg.velocity = r.qd.tolist()
+        msg.effort = r.tau_msr.tolist()
+        self._pub_state.publish(msg)
+        self._pub_clock.publish(Clock(clock=stamp))
+        p = self._params.current
+        if self._cycle % p.status_decimation == 0:
+            self._pub_status.publish(self._status_msg(stamp))
+        if p.publish_tool_pose:
+            self._pub_pose.publish(_pose_msg(stamp, r))
+        if p.publish_contacts:
+            self._publish_contacts(stamp, r)
+
+    def _status_msg(self, stamp: Time) -> LinkStatus:
+        with self._lock:
+            s = self._link.status()
+        msg = LinkStatus(
+            mode=LinkStatus.MODE_COMMAND if s.mode is Mode.COMMAND else LinkStatus.MODE_MONITOR,
+            quality=int(s.quality), braking=s.mode is Mode.MONITOR, reason=s.reason.value,
+            last_fault=s.last_fault, cycles=s.cycles, answered=s.answered,
+            consecutive_misses=s.consecutive_misses, total_misses=s.total_misses,
+            bridged=s.bridged, late=s.late, duplicates=s.duplicates,
+            unknown_stamps=s.unknown_stamps, rejected=s.rejected, saturated=s.saturated,
+            faults=s.faults, answer_rate=s.answer_rate, miss_rate=s.miss_rate,
+            latency_mean=_finite(s.latency_mean), latency_p50=_finite(s.latency_p50),
+            latency_p99=_finite(s.latency_p99), latency_max=_finite(s.latency_max),
+            jitter=_finite(s.jitter),
+        )
+        msg.header.stamp = stamp
+        msg.header.frame_id = BASE_FRAME
+        return msg
+
+    def _publish_contacts(self, stamp: Time, r: StepResult) -> None:
+        robot = np.sum(r.link_wrenches, axis=0)
+        for pub, wrench in ((self._pub_robot_wrench, robot),
+                            (self._pub_phantom_wrench, r.phantom_wrench)):
+            msg = WrenchStamped()
+            msg.header.stamp = stamp
+            msg.header.frame_id = BASE_FRAME
+            f, t = msg.wrench.force, msg.wrench.torque
+            f.x, f.y, f.z, t.x, t.y, t.z = (float(v) for v in wrench)
+            pub.publish(msg)
+        contact = ContactStatus(robot_contacts=r.robot_contacts,
+                                phantom_power=r.phantom_power, phantom_energy=r.phantom_energy)
+        contact.header.stamp = stamp
+        contact.header.frame_id = BASE_FRAME
+        d = contact.phantom_displacement
+        d.x, d.y, d.z = (float(v) for v in r.phantom_displacement)
+        self._pub_contact.publish(contact)
+
+    # --- callbacks (executor thread) -------------------------------------------------------
+
+    def _on_command(self, msg: TorqueCommand) -> None:
+        key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        tau = self._reorder(msg)
+        with self._lock:
+            if tau is None:  # counted as rejected by the link, like a malformed command
+                verdict = self._link.on_command(key, np.full(len(self._names), np.nan), 0.0)
+            else:
+                verdict = self._link.on_command(key, tau, self._link_time())
+        if verdict is CommandVerdict.ACCEPTED:
+            self._answered.set()
+        elif verdict is CommandVerdict.REJECTED:
+            self.get_logger().warning(
+                f"torque command rejected (names {list(msg.name)}, {len(msg.effort)} efforts)",
+                throttle_duration_sec=1.0,
+            )
+
+    def _reorder(self, msg: TorqueCommand) -> np.ndarray | None:
+        """Efforts in this robot's joint order, matched by name; None if they don't match."""
+        if len(msg.name) != len(self._names) or len(msg.effort) != len(msg.name):
+            return None
+        tau = np.empty(len(self._names))
+        for name, effort in zip(msg.name, msg.effort, strict=True):
+            i = self._index.get(name)
+            if i is None:
+                return None
+            tau[i] = effort
+        return tau
+
+    def _srv_reset(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        with self._lock:
+            self._reset_link(self._world.reset())
+        res.success, res.message = True, "world reset; FRI link back in MONITOR mode"
+        return res
+
+    def _srv_pause(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
+        self._paused = bool(req.data)
+        self._running.set()
+        res.success, res.message = True, "paused" if self._paused else "running"
+        return res
+
+    def _srv_step(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        if not self._paused:
+            res.success, res.message = False, "not paused: call ~/pause with data=true first"
+            return res
+        self._steps_requested += 1
+        self._running.set()
+        res.success, res.message = True, "one cycle"
+        return res
+
+    def _srv_phantom(
+        self, req: SetPhantomPose.Request, res: SetPhantomPose.Response
+    ) -> SetPhantomPose.Response:
+        xyz = (req.position.x, req.position.y, req.position.z)
+        return self._guarded(res, lambda: self._world.set_phantom_pose(Pose(xyz=xyz)),
+                             f"phantom anchor at {xyz}")
+
+    def _srv_push(self, req: ApplyPush.Request, res: ApplyPush.Response) -> ApplyPush.Response:
+        f, t = req.wrench.force, req.wrench.torque
+        wrench = (f.x, f.y, f.z, t.x, t.y, t.z)
+        return self._guarded(
+            res, lambda: self._world.apply_push(req.link, wrench, req.duration),
+            f"push on {req.link} for {req.duration} s",
+        )
+
+    def _guarded(self, res: Any, action: Callable[[], None], done: str) -> Any:
+        """Run a world change under the lock; a bad request gets the world's reason."""
+        try:
+            with self._lock:
+                action()
+        except (WorldError, SceneError) as exc:
+            res.success, res.message = False, str(exc)
+            self.get_logger().warning(f"refused: {exc}")
+        else:
+            res.success, res.message = True, done
+        return res
+
+
+def _sleep_until(deadline: float) -> None:
+    """Sleep until the deadline; sleeping releases the GIL, so commands keep arriving."""
+    remaining = deadline - time.monotonic()
+    if remaining > 0.0:
+        time.sleep(remaining)
+
+
+def _finite(value: float) -> float:
+    """Statistics of an empty window are inf; messages carry 0 instead (the counters tell)."""
+    return value if np.isfinite(value) else 0.0
+
+
+def _pose_msg(stamp: Time, r: StepResult) -> PoseStamped:
+    msg = PoseStamped()
+    msg.header.stamp = stamp
+    msg.header.frame_id = BASE_FRAME
+    p, q = msg.pose.position, msg.pose.orientation
+    p.x, p.y, p.z = (float(v) for v in r.tool_position)
+    q.w, q.x, q.y, q.z = (float(v) for v in r.tool_quat_wxyz)
+    return msg
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of ``ros2 run lwr_sim lwr_sim``."""
+    rclpy.init(args=args)
+    node: LwrSimNode | None = None
+    executor = SingleThreadedExecutor()
+    try:
+        node = LwrSimNode()
+        executor.add_node(node)
+        node.start()
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ParameterError as exc:  # an invalid start-up parameter: refuse to start, say why
+        rclpy.logging.get_logger(NODE_NAME).fatal(str(exc))
+        raise SystemExit(2) from None
+    finally:
+        if node is not None:
+            node.shutdown()
+        executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    if node is not None and node.fatal_error is not None:
+        raise SystemExit(1)

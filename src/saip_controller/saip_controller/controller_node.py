@@ -1,0 +1,216 @@
+"""The ``saip_controller`` node: one SAIP step per joint state, over DDS.
+
+A thin shell around `saip_controller.core.SaipController`: every ``joint_states`` message is
+checked, run through the step, and answered on ``torque_command`` with the state's stamp; the
+step's figures go out on ``~/state``, a summary on ``/diagnostics`` once a second. Setpoints
+come on ``~/target_pose`` and ``~/target_joints``; parameters are declared from the one schema
+(`saip_controller.core.parameters`) and changed through the standard parameter services,
+validated there and applied at the next cycle. The policy for every refused input is in the
+README ("Safe behaviour").
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from ament_index_python.packages import get_package_share_directory
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from saip_controller.core import (
+    SCHEMA,
+    RobotModel,
+    SaipController,
+    SaipOutput,
+    SaipParameters,
+    SaipTarget,
+)
+from saip_controller.diagnostics import LoopStatistics
+from saip_controller.messages import (
+    JointOrder,
+    RejectedInputError,
+    fill_state,
+    homogeneous_to_pose,
+    joint_reference,
+    joint_state_arrays,
+    pose_to_homogeneous,
+)
+from saip_msgs.msg import SaipState, TorqueCommand
+from saip_parameters import ParameterError
+from saip_parameters.ros import ParameterBinding
+
+NODE_NAME = "saip_controller"
+BASE_FRAME = "lwr_base_link"
+# Must match lwr_sim: one state in and one command out per cycle, only the newest matters.
+CYCLE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+SETPOINT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+DIAGNOSTICS_PERIOD_S = 1.0
+
+
+def default_urdf() -> Path:
+    """The LWR 4+ description installed by lwr_sim (the project's one URDF)."""
+    return Path(get_package_share_directory("lwr_sim")) / "urdf" / "lwr4plus.urdf"
+
+
+class SaipControllerNode(Node):
+    """Answers each joint state with a torque command computed by the SAIP step."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        self._params = ParameterBinding(self, SCHEMA)
+        p: SaipParameters = self._params.current
+        urdf = Path(p.robot_description_file) if p.robot_description_file else default_urdf()
+        self._model = RobotModel(urdf)
+        self._controller = SaipController(self._model, p)
+        self._applied = p
+        self._order = JointOrder(self._model.joint_names)
+        self._stats = LoopStatistics(self.get_name())
+        self._target: SaipTarget | None = None
+        self._setpoint_wall = 0.0
+        self._last_state_wall: float | None = None
+        self._last_stamp_ns = -1
+        self._last_report_wall = time.monotonic()
+
+        self._pub_command = self.create_publisher(TorqueCommand, "torque_command", CYCLE_QOS)
+        self._pub_state = self.create_publisher(SaipState, "~/state", SETPOINT_QOS)
+        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", SETPOINT_QOS)
+        self.create_subscription(JointState, "joint_states", self._on_state, CYCLE_QOS)
+        self.create_subscription(PoseStamped, "~/target_pose", self._on_pose, SETPOINT_QOS)
+        self.create_subscription(
+            JointTrajectory, "~/target_joints", self._on_joints, SETPOINT_QOS
+        )
+        self.create_timer(DIAGNOSTICS_PERIOD_S, self._report)
+        self._command = TorqueCommand(name=list(self._model.joint_names))
+        self._state = SaipState(name=list(self._model.joint_names))
+        self._state.header.frame_id = BASE_FRAME
+        self.get_logger().info(
+            f"SAIP controller on {urdf.name}: E_max {p.e_max} J, P_max {p.p_max} W, "
+            f"gravity by the {p.gravity_compensation.value}, tanks "
+            f"{'on' if p.tanks_enabled else 'OFF'}"
+        )
+
+    # --- the cycle -------------------------------------------------------------------------
+
+    def _on_state(self, msg: JointState) -> None:
+        start = time.perf_counter()
+        p = self._params.current
+        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        step_ns = stamp_ns - self._last_stamp_ns
+        timeout_ns = round(p.state_timeout * 1e9)
+        try:
+            if -timeout_ns <= step_ns <= 0 and self._last_stamp_ns >= 0:
+                raise RejectedInputError("state_out_of_order", f"stamp {stamp_ns} ns not newer")
+            q, qd = joint_state_arrays(msg, self._order)
+        except RejectedInputError as exc:
+            self._refuse(exc)
+            return
+        if p is not self._applied:  # a parameter change takes effect at this cycle boundary
+            self._controller.set_parameters(p)
+            self._applied = p
+        if self._target is None or not 0 < step_ns <= timeout_ns:
+            # First state, or the robot's clock jumped (a restarted or stalled robot): hold the
+            # pose found now instead of pulling towards an old one.
+            if self._target is not None:
+                self.get_logger().warning(
+                    f"joint state stamps jumped by {step_ns * 1e-9:.3f} s: holding the pose"
+                )
+                self._stats.refuse("state_discontinuity")
+            self._controller.forget_last_command()
+            self._target = SaipTarget(self._model.compute(q, qd).H_t0)
+        self._last_state_wall, self._last_stamp_ns = time.monotonic(), stamp_ns
+        target = self._effective(self._target, self._last_state_wall, p)
+        out = self._controller.step(q, qd, target, p.control_period)
+        self._command.header.stamp = msg.header.stamp
+        self._command.effort = out.tau_applied.tolist()
+        self._pub_command.publish(self._command)
+        compute_s = time.perf_counter() - start
+        self._publish_state(msg, out, target, compute_s, p)
+        self._stats.cycle(out, compute_s)
+
+    def _effective(self, target: SaipTarget, now: float, p: SaipParameters) -> SaipTarget:
+        """The target; a joint reference past its timeout keeps its pose, loses feedforward."""
+        stale = p.setpoint_timeout > 0.0 and now - self._setpoint_wall > p.setpoint_timeout
+        if target.joint_reference is not None and (stale or not p.feedforward_enabled):
+            return SaipTarget(target.H_d0)
+        return target
+
+    def _publish_state(self, msg: JointState, out: SaipOutput, target: SaipTarget,
+                       compute_s: float, p: SaipParameters) -> None:
+        state = self._state
+        state.header.stamp = msg.header.stamp
+        fill_state(state, out, p.e_max, p.p_max)
+        homogeneous_to_pose(target.H_d0, state.target_pose)
+        state.compute_time = compute_s
+        self._pub_state.publish(state)
+
+    # --- setpoints -------------------------------------------------------------------------
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        try:
+            if msg.header.frame_id not in ("", BASE_FRAME):
+                raise RejectedInputError(
+                    "setpoint_frame", f"frame {msg.header.frame_id!r} is not {BASE_FRAME!r}"
+                )
+            self._set_target(SaipTarget(pose_to_homogeneous(msg.pose)))
+        except RejectedInputError as exc:
+            self._refuse(exc)
+
+    def _on_joints(self, msg: JointTrajectory) -> None:
+        try:
+            reference = joint_reference(msg, self._order)
+            H_d0 = self._model.compute(reference.r, np.zeros_like(reference.r)).H_t0
+            self._set_target(SaipTarget(np.array(H_d0), reference))
+        except RejectedInputError as exc:
+            self._refuse(exc)
+
+    def _set_target(self, target: SaipTarget) -> None:
+        self._target = target
+        self._setpoint_wall = time.monotonic()
+
+    # --- reporting -------------------------------------------------------------------------
+
+    def _refuse(self, exc: RejectedInputError) -> None:
+        self._stats.refuse(exc.kind)
+        self.get_logger().warning(f"refused ({exc.kind}): {exc}", throttle_duration_sec=1.0)
+
+    def _report(self) -> None:
+        now = time.monotonic()
+        p = self._params.current
+        self._stats.rejected["parameter"] = self._params.rejected
+        age = None if self._last_state_wall is None else now - self._last_state_wall
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.status = self._stats.report(
+            now - self._last_report_wall, age, p.state_timeout, p.e_max, p.p_max
+        )
+        self._last_report_wall = now
+        self._pub_diag.publish(msg)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of ``ros2 run saip_controller saip_controller``."""
+    rclpy.init(args=args)
+    node: SaipControllerNode | None = None
+    executor = SingleThreadedExecutor()
+    try:
+        node = SaipControllerNode()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ParameterError as exc:  # an invalid start-up parameter: refuse to start, say why
+        rclpy.logging.get_logger(NODE_NAME).fatal(str(exc))
+        raise SystemExit(2) from None
+    finally:
+        executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()

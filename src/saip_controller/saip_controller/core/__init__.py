@@ -1,0 +1,94 @@
+"""The SAIP controller's mathematics, free of ROS (no rclpy, no message types).
+
+Modules, inside out: `screw` (chapter 2 helpers), `robot_model` (Pinocchio), `spatial_spring`
+(3.4)–(3.9), (3.20)–(3.21), `damping_compensation` (3.18), `safety_layer` (3.19)–(3.29),
+`energy_tanks` (chapter 4, multi-DOF reconstruction), `feedforward` (3.30)–(3.33),
+`parameters` (the schema) and `saip_step` (Fig. 4.5).
+"""
+
+from .damping_compensation import (
+    GravityCompensation,
+    coriolis_compensation_torque,
+    damping_torque,
+    gravity_compensation_torque,
+)
+from .energy_tanks import EnergyTanks, TankMode, tank_torque
+from .errors import InputError, ModelError, ParameterError, SaipError
+from .feedforward import JointReference, feedforward_torque
+from .parameters import (
+    N_JOINTS,
+    PARAMETER_SPECS,
+    SCHEMA,
+    SaipParameters,
+    apply_changes,
+    markdown_table,
+    parameter_spec,
+)
+from .robot_model import JointLimits, RobotModel, RobotState
+from .safety_layer import (
+    damping_scale,
+    gravity_power,
+    kinetic_energy,
+    manipulator_power,
+    stiffness_scale,
+    total_energy,
+)
+from .saip_step import SaipController, SaipOutput, SaipTarget
+from .screw import adjoint, antisymmetric_part, inverse_homogeneous, tilde, vex, wrench_to_base
+from .spatial_spring import (
+    CoStiffness,
+    SpringEnergy,
+    co_stiffness,
+    elastic_wrench,
+    joint_torque,
+    potential_energy,
+    relative_configuration,
+)
+
+__all__ = [
+    "N_JOINTS",
+    "PARAMETER_SPECS",
+    "SCHEMA",
+    "CoStiffness",
+    "EnergyTanks",
+    "GravityCompensation",
+    "InputError",
+    "JointLimits",
+    "JointReference",
+    "ModelError",
+    "ParameterError",
+    "RobotModel",
+    "RobotState",
+    "SaipController",
+    "SaipError",
+    "SaipOutput",
+    "SaipParameters",
+    "SaipTarget",
+    "SpringEnergy",
+    "TankMode",
+    "adjoint",
+    "antisymmetric_part",
+    "apply_changes",
+    "co_stiffness",
+    "coriolis_compensation_torque",
+    "damping_scale",
+    "damping_torque",
+    "elastic_wrench",
+    "feedforward_torque",
+    "gravity_compensation_torque",
+    "gravity_power",
+    "inverse_homogeneous",
+    "joint_torque",
+    "kinetic_energy",
+    "manipulator_power",
+    "markdown_table",
+    "parameter_spec",
+    "potential_energy",
+    "relative_configuration",
+    "stiffness_scale",
+    "tank_torque",
+    "tilde",
+    "total_energy",
+    "vex",
+    "wrench_to_base",
+]

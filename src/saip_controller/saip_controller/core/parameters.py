@@ -1,0 +1,136 @@
+"""The one parameter schema of the SAIP controller: every parameter declared once.
+
+Each field of `SaipParameters` carries its spec (type, default, unit, description, bounds or
+allowed values, length, read-only); `SCHEMA` derives from them the validation used here, the
+rclpy descriptors of the node (`saip_parameters.ros`) and the README table. Constructing a
+snapshot validates it (per field, then `_check_cross`), so an invalid one cannot exist;
+`apply_changes` is all-or-nothing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from saip_parameters.schema import ParameterError, ParamSpec, ParamType, Schema, param
+
+from .damping_compensation import GravityCompensation
+from .energy_tanks import TankMode
+
+N_JOINTS = 7
+"""Joints of the KUKA LWR 4+; the length of every per-joint parameter."""
+
+_D, _B, _S, _A = ParamType.DOUBLE, ParamType.BOOL, ParamType.STRING, ParamType.DOUBLE_ARRAY
+
+
+def _joints(default: tuple[float, ...], unit: str, description: str, **kw: Any) -> Any:
+    return param(default, _A, unit, description, length=N_JOINTS, **kw)
+
+
+def _axes(default: tuple[float, ...], unit: str, description: str, **kw: Any) -> Any:
+    return param(default, _A, unit, description, length=3, **kw)
+
+
+@dataclass(frozen=True, slots=True)
+class SaipParameters:
+    """Validated snapshot of all controller parameters (construction validates)."""
+
+    e_max: float = param(5.0, _D, "J", "Energy threshold E_max of the energy limiter (3.24).",
+                         minimum=0.0, minimum_exclusive=True)
+    p_max: float = param(5.0, _D, "W", "Power threshold P_max of the power limiter (3.28).",
+                         minimum=0.0, minimum_exclusive=True)
+    energy_limit_enabled: bool = param(
+        True, _B, "", "Scale the spring by λ (3.24) to keep E_tot ≤ E_max.")
+    power_limit_enabled: bool = param(
+        True, _B, "", "Scale the damping by β (3.28) to keep P_cm ≤ P_max.")
+    stiffness_translational: tuple[float, ...] = _axes(
+        (800.0, 800.0, 800.0), "N/m", "Diagonal of K_t (3.4), desired-frame axes.", minimum=0.0)
+    stiffness_rotational: tuple[float, ...] = _axes(
+        (30.0, 30.0, 30.0), "N·m/rad", "Diagonal of K_o (3.4), desired-frame axes.",
+        minimum=0.0)
+    stiffness_coupling: tuple[float, ...] = _axes(
+        (0.0, 0.0, 0.0), "N/rad", "Diagonal of K_c (3.4); K must stay positive semidefinite.")
+    joint_damping: tuple[float, ...] = _joints(
+        (10.0, 10.0, 5.0, 5.0, 1.0, 1.0, 0.1), "N·m·s/rad",
+        "Initial joint damping b_i, B̄_i = diag(b_i) (3.18).", minimum=0.0)
+    tanks_enabled: bool = param(
+        True, _B, "", "Route every active torque through the energy tanks (4.9).")
+    tank_energy_initial: tuple[float, ...] = _joints(
+        (2.0,) * N_JOINTS, "J", "Energy H_i of each tank at start and on reset.", minimum=0.0)
+    tank_energy_max: tuple[float, ...] = _joints(
+        (5.0,) * N_JOINTS, "J", "Capacity of each tank; power flowing into a full tank is "
+        "dissipated.", minimum=0.0, minimum_exclusive=True)
+    tank_epsilon: float = param(
+        0.05, _D, "J", "Threshold ε below which a tank stops giving power (4.9).",
+        minimum=0.0, minimum_exclusive=True)
+    tank_mode: TankMode = param(
+        TankMode.SMOOTH, _S, "", "At H_i ≤ ε: 'hard' cuts the joint (u=0), 'smooth' fades it "
+        "as H_i/ε.", choices=TankMode)
+    feedforward_enabled: bool = param(
+        False, _B, "", "Add the joint-reference feedforward (3.31).")
+    coriolis_compensation_enabled: bool = param(
+        True, _B, "", "Add Ĉ(q,q̇)q̇ (3.18), through the tanks.")
+    gravity_compensation: GravityCompensation = param(
+        GravityCompensation.ROBOT, _S, "", "Who adds Ĝ(q): 'controller' (in the command) or "
+        "'robot' (the KRC under FRI).", choices=GravityCompensation)
+    torque_limits: tuple[float, ...] = _joints(
+        (0.0,) * N_JOINTS, "N·m", "Per-joint limit of the total torque; 0: the URDF effort "
+        "limit of that joint.", minimum=0.0)
+    control_period: float = param(
+        0.001, _D, "s", "Control period Δt of the 1 kHz loop.", minimum=0.0,
+        minimum_exclusive=True, read_only=True)
+    state_timeout: float = param(
+        0.01, _D, "s", "Joint state older than this stops the command.", minimum=0.0,
+        minimum_exclusive=True)
+    setpoint_timeout: float = param(
+        1.0, _D, "s", "A joint reference older than this stops feeding forward (its pose is "
+        "held); 0: never.", minimum=0.0)
+    robot_description_file: str = param(
+        "", _S, "", "URDF of the robot; empty: the LWR 4+ of the lwr_sim package.",
+        read_only=True)
+
+    def __post_init__(self) -> None:
+        """Coerce and validate each field, then the rules across fields."""
+        SCHEMA.check(self)
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain values as rclpy takes them (enums as strings, arrays as lists)."""
+        return SCHEMA.as_ros_values(self)
+
+
+def _check_cross(p: SaipParameters) -> None:
+    """Rules across parameters."""
+    for axis, (k_o, k_t, k_c) in enumerate(
+        zip(p.stiffness_rotational, p.stiffness_translational, p.stiffness_coupling, strict=True)
+    ):
+        if k_c * k_c > k_o * k_t:
+            raise ParameterError(
+                "stiffness_coupling", p.stiffness_coupling,
+                f"K (3.4) not positive semidefinite on axis {axis}: "
+                f"K_c² = {k_c * k_c} > K_o·K_t = {k_o * k_t}",
+            )
+    for i, (h0, h_max) in enumerate(zip(p.tank_energy_initial, p.tank_energy_max, strict=True)):
+        if h0 > h_max:
+            raise ParameterError("tank_energy_initial", p.tank_energy_initial,
+                                 f"joint {i}: initial {h0} J > tank_energy_max {h_max} J")
+        if p.tank_epsilon >= h0:
+            raise ParameterError("tank_epsilon", p.tank_epsilon,
+                                 f"must be < tank_energy_initial of joint {i} ({h0} J)")
+    if p.state_timeout < p.control_period:
+        raise ParameterError("state_timeout", p.state_timeout,
+                             f"must be ≥ control_period {p.control_period} s")
+
+
+#: The schema: specs in declaration order, validation, rclpy descriptors, README table.
+SCHEMA: Schema[SaipParameters] = Schema(SaipParameters, _check_cross)
+PARAMETER_SPECS: tuple[ParamSpec, ...] = SCHEMA.specs
+parameter_spec = SCHEMA.spec
+markdown_table = SCHEMA.markdown_table
+
+
+def apply_changes(
+    snapshot: SaipParameters, changes: Mapping[str, object], allow_read_only: bool = False
+) -> SaipParameters:
+    """A new snapshot with all changes applied, or ParameterError and no change at all."""
+    return SCHEMA.with_changes(snapshot, changes, allow_read_only)

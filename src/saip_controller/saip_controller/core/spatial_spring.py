@@ -1,0 +1,191 @@
+"""The spatial geometric spring of section 3.1.2 (Fasse/Stramigioli), in the thesis' symbols.
+
+Frames: Ψ_0 base, Ψ_t tool, Ψ_d desired (the spring's rest frame). The printed (3.7) is
+garbled; it is resolved here as H_t^d = (H_d^0)⁻¹ H_t^0, the pose of the tool in the desired
+frame, with R = R_t^d and p = p_t^d (tool origin, desired coordinates). With that choice the
+wrench (3.6) is exactly minus the derivative of the potential (3.21) along the tool's body
+twist, which the tests check.
+
+Wrenches are [m; f] 6-vectors acting on the tool. Stiffnesses are in [N/m] (K_t), [N·m/rad]
+(K_o) and [N/rad] (K_c); positions in [m]; energies in [J].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from .errors import ParameterError
+from .screw import (
+    FloatArray,
+    Mat3,
+    Vec3,
+    cross3,
+    dot3,
+    inverse_homogeneous,
+    mat3,
+    mtv3,
+    mv3,
+    tilde,
+    trace_product3,
+    vex,
+    vex_product3,
+)
+
+
+def co_stiffness(K_x: FloatArray) -> FloatArray:
+    """Co-stiffness G_x = ½ tr(K_x) I − K_x (3.5); K_x = tr(G_x) I − G_x inverts it. (3,3)."""
+    return 0.5 * float(np.trace(K_x)) * np.eye(3) - K_x
+
+
+@dataclass(frozen=True, slots=True)
+class CoStiffness:
+    """The co-stiffness matrices (G_t, G_o, G_c) of one spring (3.5), each (3, 3), read-only.
+
+    The wrench (3.6) and the potential (3.21) are linear in them, which is what lets the
+    energy limiter scale the spring by one factor λ (3.23). K_t = tr(G_t) I − G_t is kept
+    too (the translational terms are cheapest in it), and Python-float copies for the cycle.
+    """
+
+    G_t: FloatArray
+    G_o: FloatArray
+    G_c: FloatArray
+    K_t: FloatArray
+    has_coupling: bool
+    _k_t: Mat3 = field(init=False, repr=False, compare=False)
+    _g_o: Mat3 = field(init=False, repr=False, compare=False)
+    _tr_g_o: float = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        """Cache Python-float copies of K_t and G_o."""
+        object.__setattr__(self, "_k_t", mat3(self.K_t))
+        object.__setattr__(self, "_g_o", mat3(self.G_o))
+        object.__setattr__(self, "_tr_g_o", float(np.trace(self.G_o)))
+
+    @classmethod
+    def from_stiffness(cls, K_t: FloatArray, K_o: FloatArray, K_c: FloatArray) -> CoStiffness:
+        """Build from the translational, rotational and coupling blocks of K (3.4), (3, 3).
+
+        Raises:
+            ParameterError: a block is not a symmetric (3, 3) matrix. The geometric spring
+                (3.6) needs symmetric K_c: with a non-symmetric one, V_c has a linear term at
+                H_t = H_d and (3.6) is no longer its gradient.
+        """
+        K = [np.array(K_x, dtype=float) for K_x in (K_t, K_o, K_c)]
+        for name, K_x in zip(("K_t", "K_o", "K_c"), K, strict=True):
+            if K_x.shape != (3, 3) or not np.array_equal(K_x, K_x.T):
+                raise ParameterError(name, K_x.tolist(), "must be a symmetric (3, 3) matrix")
+        G = [co_stiffness(K_x) for K_x in K]
+        for A in (*G, K[0]):
+            A.setflags(write=False)
+        return cls(G[0], G[1], G[2], K[0], bool(np.any(K[2] != 0.0)))
+
+
+def _split(H: FloatArray) -> tuple[Mat3, Vec3]:
+    """(R, p) of a homogeneous matrix as Python floats."""
+    (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz), _ = H.tolist()
+    return ((r00, r01, r02), (r10, r11, r12), (r20, r21, r22)), (px, py, pz)
+
+
+class SpringEnergy(NamedTuple):
+    """Potential energy components of the spring (3.20) [J]."""
+
+    V_t: float
+    V_o: float
+    V_c: float
+
+    @property
+    def V_P(self) -> float:  # noqa: N802 - the thesis' symbol
+        """V_P = V_t + V_o + V_c (3.20) [J]."""
+        return self.V_t + self.V_o + self.V_c
+
+
+def relative_configuration(H_t0: FloatArray, H_d0: FloatArray) -> FloatArray:
+    """H_t^d = (H_d^0)⁻¹ H_t^0 (3.7, resolved): pose of the tool in the desired frame. (4, 4)."""
+    return inverse_homogeneous(H_d0) @ H_t0
+
+
+def potential_energy(H_td: FloatArray, G: CoStiffness) -> SpringEnergy:
+    """Potential energy of the spring (3.21) at the relative configuration H_t^d.
+
+    V_t = −¼ tr(p̃ G_t p̃) − ¼ tr(p̃ R G_t Rᵀ p̃) = ¼ pᵀK_t p + ¼ p'ᵀK_t p'   (p' = Rᵀp)
+    V_o = tr(G_o) − tr(G_o R)                                            (= (1 − cos θ) ωᵀK_oω)
+    V_c = tr(G_c Rᵀ p̃)                        = −2 vex(Rᵀ G_c) · p'
+
+    using tr(p̃ G p̃) = −pᵀK p and tr(A ω̃) = −2 vex(A) · ω. The constant tr(G_o) is not in the
+    print: it makes V_o(I) = 0, so V_P ≥ 0 with equality only at H_t = H_d when K_t, K_o are
+    positive definite and K_c = 0. With coupling (K_c ≠ 0) V_P is positive definite only
+    near the rest pose: far from it V_c, linear in p, can win; the safety layer treats
+    V_Pi ≤ 0 explicitly.
+
+    Args:
+        H_td: relative configuration (3.7), (4, 4).
+        G: co-stiffness matrices (3.5).
+    Returns:
+        The three components [J].
+    """
+    R, p = _split(H_td)
+    p_t = mtv3(R, p)
+    V_t = 0.25 * (dot3(p, mv3(G._k_t, p)) + dot3(p_t, mv3(G._k_t, p_t)))
+    V_o = G._tr_g_o - trace_product3(G._g_o, R)
+    V_c = 0.0
+    if G.has_coupling:
+        V_c = -2.0 * float(vex(H_td[:3, :3].T @ G.G_c) @ np.array(p_t))
+    return SpringEnergy(V_t, V_o, V_c)
+
+
+def elastic_wrench(H_td: FloatArray, G: CoStiffness) -> FloatArray:
+    """Wrench W_k^t of the spring on the tool, in tool coordinates (3.6).
+
+    m̃ = −2 as(G_o R) − as(G_t Rᵀ p̃ p̃ R) − 2 as(G_c p̃ R)
+    f̃ = −Rᵀ as(G_t p̃) R − as(G_t Rᵀ p̃ R) − 2 as(G_c R)
+
+    with R = R_t^d, p = p_t^d. Evaluated in the equivalent vector form (p' = Rᵀp, i.e. minus
+    the desired origin in tool coordinates; vex(as(G_t p̃)) = ½ K_t p and
+    as(G_t p̃' p̃') = −½ (p' × K_t p')˜):
+
+    m = −2 vex(G_o R) + ½ p' × K_t p' − 2 vex(G_c p̃ R)
+    f = −½ (Rᵀ K_t p + K_t p') − 2 vex(G_c R)
+
+    It is dual to the tool's body twist: W · T_t^{t,0} = −dV_P/dt. For a small displacement
+    it is K δχ (3.4), δχ the twist from the tool to the desired pose.
+
+    Args:
+        H_td: relative configuration (3.7), (4, 4).
+        G: co-stiffness matrices (3.5).
+    Returns:
+        [m; f], (6,) [N·m, N].
+    """
+    R, p = _split(H_td)
+    p_t = mtv3(R, p)
+    K_t_p_t = mv3(G._k_t, p_t)
+    m_t = cross3(p_t, K_t_p_t)
+    m_o = vex_product3(G._g_o, R)
+    f_t = mtv3(R, mv3(G._k_t, p))
+    W = np.array((
+        0.5 * m_t[0] - 2.0 * m_o[0],
+        0.5 * m_t[1] - 2.0 * m_o[1],
+        0.5 * m_t[2] - 2.0 * m_o[2],
+        -0.5 * (f_t[0] + K_t_p_t[0]),
+        -0.5 * (f_t[1] + K_t_p_t[1]),
+        -0.5 * (f_t[2] + K_t_p_t[2]),
+    ))
+    if G.has_coupling:
+        R_np = H_td[:3, :3]
+        W[:3] -= 2.0 * vex(G.G_c @ tilde(H_td[:3, 3]) @ R_np)
+        W[3:] -= 2.0 * vex(G.G_c @ R_np)
+    return W
+
+
+def joint_torque(J: FloatArray, W_0: FloatArray) -> FloatArray:
+    """τ = Jᵀ(q) (W⁰)ᵀ (3.9): joint torques [N·m] that emulate a base-frame wrench.
+
+    Args:
+        J: spatial Jacobian in the thesis' convention (2.17), twists [ω; v], (6, n).
+        W_0: wrench [m; f] in base coordinates (moment about the base origin), (6,).
+    Returns:
+        (n,) [N·m].
+    """
+    return J.T @ W_0

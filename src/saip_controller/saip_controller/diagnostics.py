@@ -1,0 +1,129 @@
+"""What the controller node reports on /diagnostics, gathered cycle by cycle.
+
+The node feeds every cycle's figures and every refused input into `LoopStatistics`; once a
+second `report` turns the window into `diagnostic_msgs` statuses with OK/WARN/ERROR levels and
+starts a new window. Counters of refused inputs are totals since start (nothing is forgotten);
+rates, latencies and limit activity are per window.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+
+from saip_controller.core import SaipOutput
+
+OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+WINDOW_CAPACITY = 20_000  # cycles kept per window: 20 s at 1 kHz
+
+
+@dataclass
+class LoopStatistics:
+    """Per-window figures of the control loop; totals of refused inputs since start."""
+
+    node_name: str
+    compute_s: np.ndarray = field(default_factory=lambda: np.zeros(WINDOW_CAPACITY))
+    cycles: int = 0
+    min_stiffness_scale: float = 1.0
+    max_damping_scale: float = 1.0
+    max_energy_total: float = 0.0
+    max_power: float = -np.inf
+    saturated_cycles: int = 0
+    tank_energy: tuple[float, ...] = ()
+    tank_depleted: tuple[bool, ...] = ()
+    rejected: Counter[str] = field(default_factory=Counter)
+    rejected_at_last_report: int = 0
+
+    def cycle(self, out: SaipOutput, compute_s: float) -> None:
+        """Account one control cycle."""
+        if self.cycles < WINDOW_CAPACITY:
+            self.compute_s[self.cycles] = compute_s
+        self.cycles += 1
+        self.min_stiffness_scale = min(self.min_stiffness_scale, out.stiffness_scale)
+        self.max_damping_scale = max(self.max_damping_scale, out.damping_scale)
+        self.max_energy_total = max(self.max_energy_total, out.energy_total)
+        self.max_power = max(self.max_power, out.power_manipulator)
+        self.saturated_cycles += bool(np.any(out.torque_saturated))
+        self.tank_energy = tuple(out.tank_energy.tolist())
+        self.tank_depleted = tuple(out.tank_depleted.tolist())
+
+    def refuse(self, kind: str) -> None:
+        """Count one refused input (state, setpoint or parameter change) by kind."""
+        self.rejected[kind] += 1
+
+    def report(
+        self, window_s: float, state_age_s: float | None, state_timeout_s: float, e_max: float,
+        p_max: float,
+    ) -> list[DiagnosticStatus]:
+        """Statuses for this window (loop, safety, tanks, inputs); then start a new window."""
+        statuses = [
+            self._loop(window_s, state_age_s, state_timeout_s),
+            self._safety(e_max, p_max),
+            self._tanks(),
+            self._inputs(),
+        ]
+        self.cycles = 0
+        self.min_stiffness_scale, self.max_damping_scale = 1.0, 1.0
+        self.max_energy_total, self.max_power = 0.0, -np.inf
+        self.saturated_cycles = 0
+        self.rejected_at_last_report = sum(self.rejected.values())
+        return statuses
+
+    def _status(self, part: str, level: bytes, message: str, values: dict[str, object]
+                ) -> DiagnosticStatus:
+        return DiagnosticStatus(
+            level=level, name=f"{self.node_name}: {part}", message=message,
+            hardware_id="kuka_lwr4plus",
+            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()],
+        )
+
+    def _loop(self, window_s: float, state_age_s: float | None, timeout_s: float
+              ) -> DiagnosticStatus:
+        rate = self.cycles / window_s if window_s > 0 else 0.0
+        kept = self.compute_s[: min(self.cycles, WINDOW_CAPACITY)] * 1e6
+        p50, p99, worst = (np.percentile(kept, [50, 99, 100]) if kept.size else (0.0,) * 3)
+        values = {"rate_hz": f"{rate:.1f}", "compute_p50_us": f"{p50:.1f}",
+                  "compute_p99_us": f"{p99:.1f}", "compute_max_us": f"{worst:.1f}",
+                  "state_age_s": "never" if state_age_s is None else f"{state_age_s:.4f}"}
+        if state_age_s is None:
+            return self._status("control loop", WARN, "waiting for joint states", values)
+        if state_age_s > timeout_s:
+            return self._status("control loop", ERROR,
+                                f"no joint state for {state_age_s:.3f} s: not commanding", values)
+        return self._status("control loop", OK, f"{rate:.0f} Hz", values)
+
+    def _safety(self, e_max: float, p_max: float) -> DiagnosticStatus:
+        energy_limited = self.min_stiffness_scale < 1.0
+        power_limited = self.max_damping_scale > 1.0
+        values = {"e_max_j": e_max, "p_max_w": p_max,
+                  "energy_total_max_j": f"{self.max_energy_total:.4f}",
+                  "power_manipulator_max_w": f"{max(self.max_power, 0.0):.4f}",
+                  "stiffness_scale_min": f"{self.min_stiffness_scale:.4f}",
+                  "damping_scale_max": f"{self.max_damping_scale:.4f}",
+                  "torque_saturated_cycles": self.saturated_cycles}
+        active = [name for name, on in (("energy", energy_limited), ("power", power_limited),
+                                        ("torque", self.saturated_cycles > 0)) if on]
+        if active:
+            return self._status("safety layer", WARN, f"limits active: {', '.join(active)}",
+                                values)
+        return self._status("safety layer", OK, "no limit active", values)
+
+    def _tanks(self) -> DiagnosticStatus:
+        values: dict[str, object] = {
+            f"tank_{i + 1}_j": f"{h:.4f}" for i, h in enumerate(self.tank_energy)
+        }
+        depleted = [i + 1 for i, d in enumerate(self.tank_depleted) if d]
+        if depleted:
+            return self._status("energy tanks", WARN, f"depleted: joints {depleted}", values)
+        return self._status("energy tanks", OK, "all tanks above epsilon", values)
+
+    def _inputs(self) -> DiagnosticStatus:
+        values: dict[str, object] = dict(sorted(self.rejected.items()))
+        new = sum(self.rejected.values()) - self.rejected_at_last_report
+        if new:
+            return self._status("inputs", WARN, f"{new} inputs refused in the last window",
+                                values)
+        return self._status("inputs", OK, "no input refused in the last window", values)

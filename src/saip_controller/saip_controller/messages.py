@@ -1,0 +1,146 @@
+"""Messages to arrays and back, with the input checks the controller node applies.
+
+Everything that comes from the wire is checked here before it can reach the math core; a
+refused message raises `RejectedInputError` with a short reason the node counts and logs. Joint
+arrays are matched by name, never by position.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import pinocchio as pin
+from geometry_msgs.msg import Pose
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from saip_controller.core import JointReference, SaipOutput
+from saip_msgs.msg import SaipState
+
+# A quaternion farther than this from unit length is refused rather than normalised.
+QUATERNION_NORM_TOLERANCE = 1e-3
+
+
+class RejectedInputError(ValueError):
+    """A message the controller refuses; ``kind`` is the diagnostics counter it goes to."""
+
+    def __init__(self, kind: str, reason: str) -> None:
+        super().__init__(reason)
+        self.kind = kind
+
+
+class JointOrder:
+    """Maps a message's joint names onto the model's order; cached per name list."""
+
+    def __init__(self, model_names: Sequence[str]) -> None:
+        self.names = tuple(model_names)
+        self._cache: dict[tuple[str, ...], np.ndarray] = {}
+
+    def index(self, names: Sequence[str], kind: str) -> np.ndarray:
+        """Positions in the message of each model joint; RejectedInputError if the sets differ."""
+        key = tuple(names)
+        order = self._cache.get(key)
+        if order is None:
+            if sorted(key) != sorted(self.names) or len(set(key)) != len(key):
+                raise RejectedInputError(
+                    kind, f"joint names {list(key)} are not {list(self.names)}"
+                )
+            order = np.array([key.index(name) for name in self.names])
+            self._cache[key] = order
+        return order
+
+
+def joint_state_arrays(msg: JointState, order: JointOrder) -> tuple[np.ndarray, np.ndarray]:
+    """q [rad] and q̇ [rad/s] in model order; refuses wrong sizes, names or non-finite values."""
+    n = len(msg.name)
+    if len(msg.position) != n or len(msg.velocity) != n:
+        raise RejectedInputError(
+            "state_malformed",
+            f"{n} names but {len(msg.position)} positions, {len(msg.velocity)} velocities",
+        )
+    index = order.index(msg.name, "state_names")
+    q = np.asarray(msg.position, dtype=float)[index]
+    qd = np.asarray(msg.velocity, dtype=float)[index]
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+        raise RejectedInputError("state_not_finite", "position or velocity is not finite")
+    return q, qd
+
+
+def pose_to_homogeneous(pose: Pose) -> np.ndarray:
+    """H (4, 4) of a pose; refuses non-finite values and a quaternion that is not unit."""
+    p, o = pose.position, pose.orientation
+    values = (p.x, p.y, p.z, o.x, o.y, o.z, o.w)
+    if not all(math.isfinite(v) for v in values):
+        raise RejectedInputError("setpoint_not_finite", "pose has a non-finite value")
+    norm = math.sqrt(o.x * o.x + o.y * o.y + o.z * o.z + o.w * o.w)
+    if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
+        raise RejectedInputError("setpoint_quaternion", f"quaternion norm {norm:.6g} is not 1")
+    H = np.eye(4)
+    H[:3, :3] = pin.Quaternion(o.w / norm, o.x / norm, o.y / norm, o.z / norm).matrix()
+    H[:3, 3] = (p.x, p.y, p.z)
+    return H
+
+
+def homogeneous_to_pose(H: np.ndarray, pose: Pose) -> None:
+    """Write H (4, 4) into a Pose message in place."""
+    q = pin.Quaternion(H[:3, :3])
+    q.normalize()
+    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in H[:3, 3])
+    o = pose.orientation
+    o.x, o.y, o.z, o.w = float(q.x), float(q.y), float(q.z), float(q.w)
+
+
+def joint_reference(msg: JointTrajectory, order: JointOrder) -> JointReference:
+    """The first point of a trajectory as r, ṙ, r̈ in model order (missing derivatives: 0)."""
+    if not msg.points:
+        raise RejectedInputError("setpoint_malformed", "trajectory has no points")
+    index = order.index(msg.joint_names, "setpoint_names")
+    point = msg.points[0]
+    n = len(msg.joint_names)
+    arrays = []
+    for label, values, required in (
+        ("positions", point.positions, True),
+        ("velocities", point.velocities, False),
+        ("accelerations", point.accelerations, False),
+    ):
+        if len(values) == 0 and not required:
+            arrays.append(np.zeros(n))
+            continue
+        if len(values) != n:
+            raise RejectedInputError("setpoint_malformed", f"{len(values)} {label} for {n} joints")
+        a = np.asarray(values, dtype=float)[index]
+        if not np.all(np.isfinite(a)):
+            raise RejectedInputError("setpoint_not_finite", f"{label} not finite")
+        arrays.append(a)
+    return JointReference(*arrays)
+
+
+def fill_state(msg: SaipState, out: SaipOutput, e_max: float, p_max: float) -> None:
+    """Copy one step's output into the preallocated ~/state message (SI units)."""
+    msg.e_max, msg.p_max = e_max, p_max
+    msg.energy_kinetic = out.energy_kinetic
+    msg.energy_potential = out.energy_potential
+    msg.energy_potential_initial = out.energy_potential_initial
+    msg.energy_total = out.energy_total
+    msg.stiffness_scale = out.stiffness_scale
+    msg.damping_scale = out.damping_scale
+    msg.power_manipulator = out.power_manipulator
+    msg.power_gravity = out.power_gravity
+    msg.tank_energy = out.tank_energy.tolist()
+    msg.tank_depleted = out.tank_depleted.tolist()
+    msg.tau_desired = out.tau_desired.tolist()
+    msg.tau_tank = out.tau_tank.tolist()
+    msg.tau_applied = out.tau_applied.tolist()
+    msg.tau_gravity = out.tau_gravity.tolist()
+    msg.torque_saturated = out.torque_saturated.tolist()
+    msg.position_error = out.error_translational
+    msg.orientation_error = out.error_rotational
+    homogeneous_to_pose(out.tool_pose, msg.tool_pose)
+    w = msg.spring_wrench
+    # The core reports the spring wrench [m; f] in tool coordinates; the message is in the base.
+    R = out.tool_pose[:3, :3]
+    m, f = R @ out.spring_wrench_tool[:3], R @ out.spring_wrench_tool[3:]
+    w.torque.x, w.torque.y, w.torque.z = (float(v) for v in m)
+    w.force.x, w.force.y, w.force.z = (float(v) for v in f)

@@ -1,0 +1,75 @@
+"""Energy limiter λ (3.24) and power limiter β (3.28): the invariants they exist for."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import random_configuration
+from hypothesis import given
+from hypothesis import strategies as st
+
+from saip_controller.core import (
+    RobotModel,
+    damping_scale,
+    gravity_power,
+    kinetic_energy,
+    manipulator_power,
+    stiffness_scale,
+    total_energy,
+)
+
+energy = st.floats(min_value=0.0, max_value=1e4, allow_nan=False)
+potential = st.floats(min_value=-1e3, max_value=1e4, allow_nan=False)
+positive = st.floats(min_value=1e-3, max_value=1e3, allow_nan=False)
+power = st.floats(min_value=-1e4, max_value=1e4, allow_nan=False)
+
+
+@given(T_K=energy, V_Pi=potential, E_max=positive)
+def test_lambda_is_a_scale_and_keeps_the_energy_below_the_limit(
+    T_K: float, V_Pi: float, E_max: float
+) -> None:
+    lam = stiffness_scale(T_K, V_Pi, E_max)
+    assert 0.0 <= lam <= 1.0
+    if E_max >= T_K:
+        assert total_energy(T_K, lam * V_Pi) <= E_max * (1.0 + 1e-12)
+    if E_max < T_K and total_energy(T_K, V_Pi) > E_max:
+        assert lam == 0.0  # spring off: the arm alone holds more than allowed
+    if total_energy(T_K, V_Pi) <= E_max:
+        assert lam == 1.0
+
+
+@given(T_K=energy, E_max=positive)
+def test_lambda_needs_no_division_at_the_target(T_K: float, E_max: float) -> None:
+    assert stiffness_scale(T_K, 0.0, E_max) == (1.0 if E_max >= T_K else 0.0)
+
+
+@given(P_undamped=power, P_damping_i=st.floats(0.0, 1e4), P_max=positive)
+def test_beta_is_at_least_one_and_keeps_the_power_below_the_limit(
+    P_undamped: float, P_damping_i: float, P_max: float
+) -> None:
+    beta = damping_scale(P_undamped, P_damping_i, P_max)
+    assert beta >= 1.0
+    P_cm = P_undamped - beta * P_damping_i
+    if P_damping_i > 0.0:
+        assert P_cm <= P_max + 1e-9 * max(1.0, abs(P_undamped))
+    if P_undamped - P_damping_i <= P_max:
+        assert beta == 1.0
+
+
+@given(P_max=positive)
+def test_beta_needs_no_division_at_rest(P_max: float) -> None:
+    assert damping_scale(0.0, 0.0, P_max) == 1.0
+    assert damping_scale(2.0 * P_max, 0.0, P_max) == 1.0  # undampable: β cannot help
+
+
+def test_kinetic_energy_and_powers(robot_model: RobotModel, rng: np.random.Generator) -> None:
+    """T_K (3.19) is ½q̇ᵀMq̇ ≥ 0, quadratic in q̇; P_cm and P_cg (3.26) are τᵀq̇."""
+    for _ in range(10):
+        q = random_configuration(rng, robot_model)
+        qd = rng.normal(size=7)
+        s = robot_model.compute(q, qd)
+        T_K = kinetic_energy(s.M, qd)
+        assert T_K > 0.0
+        assert kinetic_energy(s.M, 2.0 * qd) == pytest.approx(4.0 * T_K)
+        assert gravity_power(s.G, qd) == pytest.approx(float(s.G @ qd))
+        assert manipulator_power(s.Cqd, qd) == pytest.approx(float(s.Cqd @ qd))

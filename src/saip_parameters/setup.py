@@ -1,0 +1,21 @@
+"""ament_python package: parameter schemas declared once, bound to rclpy."""
+
+from setuptools import find_packages, setup
+
+PACKAGE = "saip_parameters"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="SAIP developers",
+    maintainer_email="saip-dev@example.org",
+    description="Parameter schemas declared once, bound to rclpy",
+    license="Apache-2.0",
+)

@@ -1,0 +1,166 @@
+"""The two nodes over DDS in lockstep: the SAIP guarantees as a user sees them on the wire.
+
+Each test starts ``lwr_sim`` (lockstep, so runs do not depend on the machine's load) and
+``saip_controller`` as separate processes from install/, drives them through topics and the
+standard parameter services only, and checks what ``~/state``, ``joint_states`` and a bag say.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import sys
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+from rosproc import REPO_ROOT, ProcessGroup, isolate_this_process
+from sensor_msgs.msg import JointState
+
+from harness.system import Collector, SystemClient, sleep_sim
+from saip_msgs.msg import SaipState
+
+INSTALL = REPO_ROOT / "install"
+CONTROLLER = "/saip_controller"
+FAR_TARGET = (-0.45, 0.6, 0.45)  # about 1 m from the start pose (0.37, 0, 0.51)
+
+
+@dataclass
+class System:
+    procs: ProcessGroup
+    client: SystemClient
+    states: Collector
+    joints: Collector
+
+
+def executable(package: str) -> str:
+    return str(INSTALL / package / "lib" / package / package)
+
+
+@pytest.fixture
+def system(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[System]:
+    """Simulator and controller running in lockstep; controller overrides from the marker."""
+    marker = request.node.get_closest_marker("controller")
+    overrides = marker.args if marker else ()
+    isolate_this_process()
+    with ProcessGroup(tmp_path) as procs, SystemClient() as client:
+        procs.start("lwr_sim", [executable("lwr_sim"), "--ros-args",
+                                "-p", "clock_mode:=lockstep", "-p", "status_decimation:=1"])
+        args = [executable("saip_controller"), "--ros-args"]
+        for item in overrides:
+            args += ["-p", item]
+        procs.start("saip_controller", args)
+        states = client.collect(SaipState, f"{CONTROLLER}/state")
+        joints = client.collect(JointState, "/joint_states")
+        client.wait_for_messages(states, 1, timeout_s=60.0)
+        yield System(procs, client, states, joints)
+
+
+def settled(collector: Collector, quiet_s: float = 0.3) -> int:
+    """Wait until no message arrived for quiet_s (what was in flight has landed)."""
+    count = -1
+    while count != len(collector):
+        count = len(collector)
+        time.sleep(quiet_s)
+    return count
+
+
+def stamp_ns(msg: object) -> int:
+    stamp = msg.header.stamp  # type: ignore[attr-defined]
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+@pytest.mark.controller("e_max:=2.0")
+def test_setpoint_one_metre_away_keeps_total_energy_under_e_max(system: System) -> None:
+    start = system.states.snapshot()[-1]
+    assert math.dist(_xyz(start.tool_pose), FAR_TARGET) > 0.95
+    system.client.send_pose(FAR_TARGET, _quat(start.tool_pose))
+    sleep_sim(system.states, 3.0)
+    moving = [s for s in system.states.snapshot() if _xyz(s.target_pose) == pytest.approx(
+        FAR_TARGET)]
+    assert len(moving) > 2000
+    energy = np.array([s.energy_total for s in moving])
+    assert energy.max() <= 2.0 * 1.02, f"E_tot peaked at {energy.max():.3f} J > E_max 2 J"
+    assert min(s.stiffness_scale for s in moving) < 0.5  # the limiter did the work
+    assert moving[-1].position_error < moving[0].position_error - 0.1  # and the arm went
+
+
+def test_e_max_change_applies_at_the_next_cycle_and_bad_values_are_refused(
+    system: System,
+) -> None:
+    client = system.client
+    client.sim("pause", True)
+    count = settled(system.states)
+    before = system.states.snapshot()[-1]
+    assert before.e_max == 5.0
+    (result,) = client.set_parameters(CONTROLLER, e_max=1.25)
+    assert result.successful, result.reason
+    client.sim("step")
+    after = client.wait_for_messages(system.states, count + 1)[-1]
+    assert stamp_ns(after) == stamp_ns(before) + 1_000_000  # the very next cycle
+    assert after.e_max == 1.25
+
+    (refused,) = client.set_parameters(CONTROLLER, e_max=-1.0)
+    assert not refused.successful and "must be > 0" in refused.reason
+    (wrong_type,) = client.set_parameters(CONTROLLER, e_max="high")
+    assert not wrong_type.successful
+    client.sim("pause", False)
+    sleep_sim(system.states, 0.1)
+    assert {s.e_max for s in system.states.snapshot()[-50:]} == {1.25}
+    assert client.get_parameter(CONTROLLER, "e_max") == 1.25
+
+
+@pytest.mark.controller("tank_mode:=hard", "e_max:=10.0",
+                        "tank_energy_initial:=[0.06, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0]")
+def test_a_depleted_tank_isolates_its_joint(system: System) -> None:
+    system.client.send_pose(FAR_TARGET, _quat(system.states.snapshot()[-1].tool_pose))
+    sleep_sim(system.states, 2.0)
+    velocity = {stamp_ns(j): np.array(j.velocity) for j in system.joints.snapshot()}
+    states = [s for s in system.states.snapshot() if stamp_ns(s) in velocity]
+    depleted = [s for s in states if s.tank_depleted[0]]
+    assert len(depleted) > 500, "joint A1's small tank should run dry"
+    power = np.array([s.tau_tank[0] * velocity[stamp_ns(s)][0] for s in depleted])
+    assert power.max() <= 1e-9, f"a depleted tank delivered {power.max()} W"
+    assert min(s.tank_energy[0] for s in states) > -1e-3
+    assert max(abs(s.tau_tank[1]) for s in depleted) > 0.1  # the other joints still work
+
+
+def test_the_bag_of_a_run_holds_every_message(system: System, tmp_path: Path) -> None:
+    bag = tmp_path / "bag"
+    topics = ["/joint_states", "/torque_command", f"{CONTROLLER}/state"]
+    recorder = system.procs.start("recorder", [sys.executable, "-m", "harness.recorder",
+                                               "-o", str(bag), *topics])
+    for topic in topics:
+        recorder.wait_for_output(f"Subscribed to topic '{topic}'", timeout_s=60.0)
+    system.client.send_pose((0.45, 0.1, 0.5), _quat(system.states.snapshot()[-1].tool_pose))
+    sleep_sim(system.states, 1.0)
+    system.client.sim("pause", True)
+    recorder.send(signal.SIGINT)
+    assert recorder.wait(timeout_s=30.0) == 0, recorder.output()
+
+    stamps: dict[str, list[int]] = {t: [] for t in topics}
+    with AnyReader([bag]) as reader:
+        for connection, _t, raw in reader.messages():
+            stamps[connection.topic].append(stamp_ns(reader.deserialize(raw,
+                                                                        connection.msgtype)))
+    for topic, seen in stamps.items():
+        assert len(seen) > 900, f"{topic}: only {len(seen)} messages"
+        assert np.all(np.diff(seen) == 1_000_000), f"{topic} misses cycles"
+    first = max(seen[0] for seen in stamps.values())
+    last = min(seen[-1] for seen in stamps.values())
+    common = [{s for s in seen if first <= s <= last} for seen in stamps.values()]
+    assert common[0] == common[1] == common[2] and len(common[0]) > 900
+
+
+def _xyz(pose: object) -> tuple[float, float, float]:
+    p = pose.position  # type: ignore[attr-defined]
+    return (p.x, p.y, p.z)
+
+
+def _quat(pose: object) -> tuple[float, float, float, float]:
+    o = pose.orientation  # type: ignore[attr-defined]
+    return (o.x, o.y, o.z, o.w)

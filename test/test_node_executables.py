@@ -1,0 +1,59 @@
+"""Both node executables start as `ros2 run` starts them, take `--ros-args -p`, and serve the
+standard parameter services (what `ros2 param get/set` call), validated by their schema."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+from rosproc import PYTHON_M, REPO_ROOT, GraphProbe, ProcessGroup, run_command
+
+INSTALL = Path(os.environ.get("SAIP_INSTALL", REPO_ROOT / "install"))
+
+
+def executable(package: str, name: str) -> str:
+    """The file `ros2 run PACKAGE NAME` executes."""
+    path = INSTALL / package / "lib" / package / name
+    if not path.is_file():
+        pytest.fail(f"{path} is missing: run `make setup` (colcon build) first")
+    return str(path)
+
+
+def ros2(*args: str) -> tuple[int, str]:
+    result = run_command([*PYTHON_M, "harness.ros2", *args])
+    return result.returncode, result.stdout + result.stderr
+
+
+@pytest.mark.parametrize(
+    ("package", "node", "name", "start", "new", "bad", "reason"),
+    [
+        ("saip_controller", "saip_controller", "e_max", "2.5", "1.5", "-1.0", "must be > 0"),
+        ("lwr_sim", "lwr_sim", "lockstep_timeout", "0.5", "0.25", "100.0", ""),
+    ],
+)
+def test_parameter_from_command_line_then_get_and_set(
+    tmp_path: Path, package: str, node: str, name: str, start: str, new: str, bad: str,
+    reason: str,
+) -> None:
+    with ProcessGroup(tmp_path) as procs, GraphProbe() as graph:
+        proc = procs.start(node, [executable(package, package), "--ros-args", "-p",
+                                  f"{name}:={start}"])
+        graph.wait_for_service(f"/{node}/set_parameters", timeout_s=60.0)
+        assert ros2("param", "get", f"/{node}", name) == (0, f"Double value is: {start}\n")
+        assert ros2("param", "set", f"/{node}", name, new) == (0, "Set parameter successful\n")
+        assert ros2("param", "get", f"/{node}", name) == (0, f"Double value is: {new}\n")
+        code, out = ros2("param", "set", f"/{node}", name, bad)
+        assert code != 0 and out.startswith("Setting parameter failed"), out
+        assert reason in out
+        assert ros2("param", "get", f"/{node}", name) == (0, f"Double value is: {new}\n")
+        assert proc.running(), proc.output()
+        assert proc.stop() == 0, proc.output()
+
+
+def test_invalid_start_up_parameter_is_refused_with_its_reason(tmp_path: Path) -> None:
+    with ProcessGroup(tmp_path) as procs:
+        proc = procs.start("controller", [executable("saip_controller", "saip_controller"),
+                                          "--ros-args", "-p", "tank_mode:=soft"])
+        assert proc.wait(timeout_s=60.0) != 0
+        assert "tank_mode" in proc.output() and "one of" in proc.output(), proc.output()

@@ -1,0 +1,524 @@
+"""Tests of harness.recorder: real publisher and recorder processes, bags read back.
+
+Why: the recorder replaces rosbag2 in the embedded environment, so what matters is what a
+reader gets: every published message, in order, decodable, with the definitions and offered
+QoS that `ros2 bag play` and Foxglove need, whichever process starts first, and what is left
+after a SIGKILL. Run as a script, this file is the publisher node the tests start.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sqlite3
+import struct
+import sys
+import time
+from contextlib import closing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException
+from rclpy.qos import (
+    DurabilityPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
+from rosbags.interfaces import QosDurability, QosReliability
+from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+from rosproc import PYTHON_M, GraphProbe, ProcessGroup, RosProcess, wait_until
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, String
+
+from harness.recorder import (
+    BAG_VERSION,
+    TypeResolutionError,
+    adapted_qos,
+    ament_prefixes,
+    ensure_registered,
+)
+
+if TYPE_CHECKING:
+    from collections.abc import Iterator
+
+COUNT = 150
+RATE_HZ = 100.0
+TOPICS = {
+    '/chatter': 'std_msgs/msg/String',
+    '/joint_states': 'sensor_msgs/msg/JointState',
+    '/latched': 'std_msgs/msg/String',
+}
+PUBLISHER_NODE = 'recorder_test_publisher'
+MCAP_MAGIC = b'\x89MCAP0\r\n'
+
+
+# --- a minimal MCAP scanner, to see what a killed recorder left ----------------------------
+
+
+@dataclass
+class McapScan:
+    """Records found in an MCAP file, in file order, up to the first truncated record."""
+
+    schemas: dict[int, tuple[str, str, str]] = field(default_factory=dict)
+    """id -> (name, encoding, definition text)."""
+    channels: dict[int, tuple[str, int, str, dict[str, str]]] = field(default_factory=dict)
+    """id -> (topic, schema id, message encoding, metadata)."""
+    messages: list[tuple[int, int, bytes]] = field(default_factory=list)
+    """(channel id, log time ns, data)."""
+    footer: bool = False
+
+    def topic_data(self, topic: str) -> list[bytes]:
+        """The data of topic's messages, in file order."""
+        ids = {cid for cid, channel in self.channels.items() if channel[0] == topic}
+        return [data for cid, _, data in self.messages if cid in ids]
+
+
+def _string(buf: bytes, pos: int) -> tuple[str, int]:
+    (size,) = struct.unpack_from('<I', buf, pos)
+    return buf[pos + 4 : pos + 4 + size].decode(), pos + 4 + size
+
+
+def _string_map(buf: bytes, pos: int) -> dict[str, str]:
+    (size,) = struct.unpack_from('<I', buf, pos)
+    pos, end, result = pos + 4, pos + 4 + size, {}
+    while pos < end:
+        key, pos = _string(buf, pos)
+        result[key], pos = _string(buf, pos)
+    return result
+
+
+def _scan_record(opcode: int, body: bytes, scan: McapScan) -> None:
+    if opcode == 0x03:
+        (sid,) = struct.unpack_from('<H', body)
+        name, pos = _string(body, 2)
+        encoding, pos = _string(body, pos)
+        scan.schemas[sid] = (name, encoding, _string(body, pos)[0])
+    elif opcode == 0x04:
+        cid, sid = struct.unpack_from('<HH', body)
+        topic, pos = _string(body, 4)
+        encoding, pos = _string(body, pos)
+        scan.channels[cid] = (topic, sid, encoding, _string_map(body, pos))
+    elif opcode == 0x05:
+        cid, _, log_time, _ = struct.unpack_from('<HIQQ', body)
+        scan.messages.append((cid, log_time, body[22:]))
+    elif opcode == 0x06:
+        compression, pos = _string(body, 28)
+        if compression:
+            msg = f'compressed chunk ({compression!r}) not supported by this scanner'
+            raise ValueError(msg)
+        _scan_records(body[pos + 8 :], 0, scan)
+    elif opcode == 0x02:
+        scan.footer = True
+
+
+def _scan_records(buf: bytes, pos: int, scan: McapScan) -> None:
+    while pos + 9 <= len(buf):
+        opcode, size = buf[pos], struct.unpack_from('<Q', buf, pos + 1)[0]
+        end = pos + 9 + size
+        if end > len(buf):
+            return
+        _scan_record(opcode, buf[pos + 9 : end], scan)
+        pos = end
+
+
+def scan_mcap(path: Path) -> McapScan:
+    """Every complete record of an MCAP file, also of one whose writer was killed."""
+    buf = path.read_bytes() if path.exists() else b''
+    scan = McapScan()
+    if buf.startswith(MCAP_MAGIC):
+        _scan_records(buf, len(MCAP_MAGIC), scan)
+    return scan
+
+
+# --- the publisher node (this file run as a script) -----------------------------------------
+
+
+def publish_main(count: int, rate_hz: float) -> None:
+    """Publish a latched String, then, once recorded, count Strings and JointStates."""
+    rclpy.init()
+    node = rclpy.create_node(PUBLISHER_NODE)
+    chatter = node.create_publisher(String, '/chatter', QoSProfile(depth=count))
+    joints = node.create_publisher(JointState, '/joint_states', qos_profile_sensor_data)
+    latched = node.create_publisher(
+        String, '/latched', QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    )
+    latched.publish(String(data='latched'))
+    try:
+        while min(chatter.get_subscription_count(), joints.get_subscription_count()) < 1:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        for i in range(count):
+            chatter.publish(String(data=f'chatter {i}'))
+            joints.publish(JointState(name=['j1'], position=[float(i)]))
+            time.sleep(1 / rate_hz)
+        chatter.wait_for_all_acked(Duration(seconds=30))
+        print(f'published {count}', flush=True)
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def saip_main(count: int) -> None:
+    """Publish count saip_msgs/SaipState messages once recorded (needs the built package)."""
+    from saip_msgs.msg import SaipState  # noqa: PLC0415 (only built by colcon, test skips without)
+
+    rclpy.init()
+    node = rclpy.create_node(PUBLISHER_NODE)
+    state = node.create_publisher(SaipState, '/saip_state', QoSProfile(depth=count))
+    try:
+        while state.get_subscription_count() < 1:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        for i in range(count):
+            state.publish(SaipState(name=[f'j{j}' for j in range(7)], e_max=float(i)))
+        state.wait_for_all_acked(Duration(seconds=30))
+        print(f'published {count}', flush=True)
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def stream_main(rate_hz: float, seconds: float) -> None:
+    """Benchmark load: JointState and a SaipState-sized array, each at rate_hz, best effort."""
+    rclpy.init()
+    node = rclpy.create_node(PUBLISHER_NODE)
+    joints = node.create_publisher(JointState, '/joint_states', qos_profile_sensor_data)
+    state = node.create_publisher(Float64MultiArray, '/saip_state', qos_profile_sensor_data)
+    names = [f'lwr_joint_{i}' for i in range(1, 8)]
+    sent = [0]
+
+    def tick() -> None:
+        joints.publish(JointState(name=names, position=[0.1] * 7, velocity=[0.0] * 7,
+                                  effort=[0.0] * 7))
+        state.publish(Float64MultiArray(data=[0.5] * 40))
+        sent[0] += 1
+
+    while min(joints.get_subscription_count(), state.get_subscription_count()) < 1:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    node.create_timer(1 / rate_hz, tick)
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.1)
+    print(f'published {sent[0]} per topic in {seconds} s', flush=True)
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+# --- helpers --------------------------------------------------------------------------------
+
+
+def start_recorder(
+    procs: ProcessGroup, bag: Path, *topics: str, storage: str = 'mcap'
+) -> RosProcess:
+    """A recorder process flushing every 0.2 s, so tests can watch the file grow."""
+    argv = [*PYTHON_M, 'harness.recorder', '-o', str(bag), '-s', storage,
+            '--flush-interval', '0.2', *topics]
+    return procs.start('recorder', argv)
+
+
+def start_publisher(procs: ProcessGroup, *args: str) -> RosProcess:
+    """This file as the publisher node."""
+    return procs.start('publisher', [sys.executable, __file__, *args])
+
+
+def mcap_file(bag: Path) -> Path:
+    """The MCAP file rosbags writes inside the bag directory."""
+    return bag / f'{bag.name}.mcap'
+
+
+def flushed_counts(bag: Path) -> dict[str, int]:
+    """Messages per topic that a reader can already see in a bag being recorded."""
+    if (db3 := bag / f'{bag.name}.db3').exists():
+        query = 'SELECT t.name, count(*) FROM messages m JOIN topics t ON m.topic_id = t.id'
+        try:
+            with closing(sqlite3.connect(f'file:{db3}?mode=ro', uri=True)) as db:
+                return dict(db.execute(f'{query} GROUP BY t.name').fetchall())
+        except sqlite3.OperationalError:  # locked by the writer's commit, or not created yet
+            return {}
+    scan = scan_mcap(mcap_file(bag))
+    return {channel[0]: len(scan.topic_data(channel[0])) for channel in scan.channels.values()}
+
+
+def wait_until_recorded(bag: Path, counts: dict[str, int]) -> None:
+    """Wait until the flushed part of the bag holds counts[topic] messages for each topic."""
+
+    def recorded() -> bool:
+        flushed = flushed_counts(bag)
+        return all(flushed.get(topic, 0) >= n for topic, n in counts.items())
+
+    wait_until(recorded, f'{counts} messages in {bag}')
+
+
+def expected_messages(count: int) -> dict[str, list[object]]:
+    """What the publisher sends, as (comparable) field values per topic."""
+    return {
+        '/chatter': [f'chatter {i}' for i in range(count)],
+        '/joint_states': [[float(i)] for i in range(count)],
+        '/latched': ['latched'],
+    }
+
+
+def comparable(msg: object) -> object:
+    """The field the publisher varies."""
+    return msg.data if hasattr(msg, 'data') else msg.position.tolist()
+
+
+def record_full_run(tmp_path: Path, recorder_first: bool, storage: str = 'mcap') -> Path:
+    """Record one publisher run, starting recorder or publisher first; stop with SIGINT."""
+    bag = tmp_path / 'bag'
+    with ProcessGroup(tmp_path) as procs, GraphProbe() as graph:
+        if recorder_first:
+            recorder = start_recorder(procs, bag, *TOPICS, storage=storage)
+            graph.wait_for_node(f'harness_recorder_{recorder.pid}')
+            publisher = start_publisher(procs, 'publish', str(COUNT), str(RATE_HZ))
+        else:
+            publisher = start_publisher(procs, 'publish', str(COUNT), str(RATE_HZ))
+            graph.wait_for_publisher('/latched')
+            recorder = start_recorder(procs, bag, *TOPICS, storage=storage)
+        publisher.wait_for_output(f'published {COUNT}')
+        wait_until_recorded(bag, {'/chatter': COUNT, '/joint_states': COUNT, '/latched': 1})
+        recorder.send(signal.SIGINT)
+        assert recorder.wait() == 0, recorder.output()
+        assert f'/chatter: {COUNT}' in recorder.output()
+    return bag
+
+
+def check_bag(bag: Path) -> None:
+    """Every message, in order, decodable; types, definitions and offered QoS recorded."""
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    expected = expected_messages(COUNT)
+    with Reader(bag) as reader:
+        assert {c.topic: c.msgtype for c in reader.connections} == TOPICS
+        got: dict[str, list[object]] = {t: [] for t in TOPICS}
+        for conn, _, data in reader.messages():
+            got[conn.topic].append(comparable(typestore.deserialize_cdr(data, conn.msgtype)))
+        assert got == expected
+        qos = {c.topic: c.ext.offered_qos_profiles[0] for c in reader.connections}
+    assert qos['/joint_states'].reliability == QosReliability.BEST_EFFORT
+    assert qos['/chatter'].reliability == QosReliability.RELIABLE
+    assert qos['/latched'].durability == QosDurability.TRANSIENT_LOCAL
+    assert f'version: {BAG_VERSION}' in (bag / 'metadata.yaml').read_text()
+    if mcap_file(bag).exists():
+        check_mcap_records(scan_mcap(mcap_file(bag)))
+
+
+def check_mcap_records(scan: McapScan) -> None:
+    """ros2 profile: ros2msg schemas with nested definitions, cdr channels with QoS."""
+    schemas = {name: (encoding, text) for name, encoding, text in scan.schemas.values()}
+    encoding, joint_state = schemas['sensor_msgs/msg/JointState']
+    assert encoding == 'ros2msg'
+    for line in ('std_msgs/Header header', 'float64[] position', 'MSG: std_msgs/Header',
+                 'MSG: builtin_interfaces/Time', 'int32 sec'):
+        assert line in joint_state
+    for _, _, message_encoding, metadata in scan.channels.values():
+        assert message_encoding == 'cdr'
+        assert 'reliability:' in metadata['offered_qos_profiles']
+
+
+# --- tests ----------------------------------------------------------------------------------
+
+
+def test_recorder_started_before_publisher_discovers_it_late(tmp_path: Path) -> None:
+    check_bag(record_full_run(tmp_path, recorder_first=True))
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_recorder_started_after_publisher_gets_all_and_the_latched_one(
+    tmp_path: Path, storage: str
+) -> None:
+    bag = record_full_run(tmp_path, recorder_first=False, storage=storage)
+    assert f'storage_identifier: {storage}' in (bag / 'metadata.yaml').read_text()
+    check_bag(bag)
+
+
+def test_sigkill_leaves_every_flushed_chunk_readable(tmp_path: Path) -> None:
+    bag = tmp_path / 'bag'
+    with ProcessGroup(tmp_path) as procs:
+        recorder = start_recorder(procs, bag, *TOPICS)
+        publisher = start_publisher(procs, 'publish', str(COUNT), str(RATE_HZ))
+        publisher.wait_for_output(f'published {COUNT}')
+        wait_until_recorded(bag, {'/chatter': COUNT, '/joint_states': COUNT, '/latched': 1})
+        recorder.kill()
+    assert not (bag / 'metadata.yaml').exists()
+    with pytest.raises(FileNotFoundError):
+        Reader(bag)
+    with pytest.raises(ReaderError), Reader(mcap_file(bag)):
+        pass
+    scan = scan_mcap(mcap_file(bag))
+    assert not scan.footer
+    check_mcap_records(scan)
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    for topic, values in expected_messages(COUNT).items():
+        decoded = [typestore.deserialize_cdr(d, TOPICS[topic]) for d in scan.topic_data(topic)]
+        assert [comparable(m) for m in decoded] == values
+
+
+INNER_MSG = """\
+# A nested custom type.
+float64 x_m   # position, m
+string label
+"""
+OUTER_MSG = """\
+# Like saip_msgs/SaipState: a header, nested custom types, constants.
+uint8 MODE_IDLE=0
+uint8 MODE_RUN=1
+std_msgs/Header header
+uint8 mode
+Inner best
+Inner[] history
+float64[7] q_rad
+"""
+
+
+def write_msg_prefix(prefix: Path, files: dict[str, str]) -> None:
+    """An ament prefix with share/<pkg>/msg/<Name>.msg for each 'pkg/msg/Name'."""
+    for msgtype, text in files.items():
+        pkg, _, name = msgtype.split('/')
+        path = prefix / 'share' / pkg / 'msg' / f'{name}.msg'
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+
+
+def test_custom_type_from_msg_files_is_embedded_and_decodes(tmp_path: Path) -> None:
+    prefix = tmp_path / 'prefix'
+    write_msg_prefix(prefix, {'demo_msgs/msg/Inner': INNER_MSG, 'demo_msgs/msg/Outer': OUTER_MSG})
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    ensure_registered(typestore, 'demo_msgs/msg/Outer', [tmp_path / 'elsewhere', prefix])
+    outer, inner = typestore.types['demo_msgs/msg/Outer'], typestore.types['demo_msgs/msg/Inner']
+    header = typestore.types['std_msgs/msg/Header']
+    stamp = typestore.types['builtin_interfaces/msg/Time']
+    messages = [
+        outer(header(stamp(i, 0), 'world'), outer.MODE_RUN, inner(0.5 * i, f'best {i}'),
+              [inner(float(j), f'h{j}') for j in range(i)], np.full(7, 0.1 * i))
+        for i in range(3)
+    ]
+    bag = tmp_path / 'bag'
+    with Writer(bag, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection('/saip_state', 'demo_msgs/msg/Outer', typestore=typestore)
+        for i, msg in enumerate(messages):
+            writer.write(conn, i, typestore.serialize_cdr(msg, 'demo_msgs/msg/Outer'))
+    with Reader(bag) as reader:
+        decoded = [typestore.deserialize_cdr(d, 'demo_msgs/msg/Outer') for _, _, d in
+                   reader.messages()]
+    assert [m.best.label for m in decoded] == ['best 0', 'best 1', 'best 2']
+    assert [len(m.history) for m in decoded] == [0, 1, 2]
+    name, encoding, text = scan_mcap(mcap_file(bag)).schemas[1]
+    assert (name, encoding) == ('demo_msgs/msg/Outer', 'ros2msg')
+    for line in ('uint8 MODE_RUN=1', 'demo_msgs/Inner[] history', 'float64[7] q_rad',
+                 'MSG: demo_msgs/Inner', 'float64 x_m', 'MSG: std_msgs/Header'):
+        assert line in text
+
+
+def test_saip_state_is_recorded_with_the_definition_its_publisher_advertises(
+    tmp_path: Path,
+) -> None:
+    pytest.importorskip('saip_msgs.msg', reason='saip_msgs not built and sourced')
+    bag = tmp_path / 'bag'
+    with ProcessGroup(tmp_path) as procs:
+        recorder = start_recorder(procs, bag, '/saip_state')
+        publisher = start_publisher(procs, 'saip', '50', '0')
+        publisher.wait_for_output('published 50')
+        wait_until_recorded(bag, {'/saip_state': 50})
+        recorder.send(signal.SIGINT)
+        assert recorder.wait() == 0, recorder.output()
+    assert 'differs' not in recorder.output()
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    ensure_registered(typestore, 'saip_msgs/msg/SaipState', ament_prefixes())
+    with Reader(bag) as reader:
+        values = [typestore.deserialize_cdr(d, c.msgtype).e_max for c, _, d in reader.messages()]
+    assert values == [float(i) for i in range(50)]
+
+
+def test_missing_nested_msg_file_is_named(tmp_path: Path) -> None:
+    write_msg_prefix(tmp_path, {'demo_msgs/msg/Outer': OUTER_MSG})
+    with pytest.raises(TypeResolutionError, match='demo_msgs/msg/Inner'):
+        ensure_registered(get_typestore(Stores.ROS2_JAZZY), 'demo_msgs/msg/Outer', [tmp_path])
+
+
+RELIABLE, BEST_EFFORT = ReliabilityPolicy.RELIABLE, ReliabilityPolicy.BEST_EFFORT
+LATCHED, VOLATILE = DurabilityPolicy.TRANSIENT_LOCAL, DurabilityPolicy.VOLATILE
+
+
+@pytest.mark.parametrize(
+    ('offers', 'reliability', 'durability'),
+    [
+        ([(RELIABLE, VOLATILE)], RELIABLE, VOLATILE),
+        ([(RELIABLE, LATCHED)], RELIABLE, LATCHED),
+        ([(BEST_EFFORT, VOLATILE)], BEST_EFFORT, VOLATILE),
+        ([(RELIABLE, LATCHED), (BEST_EFFORT, LATCHED)], BEST_EFFORT, LATCHED),
+        ([(RELIABLE, LATCHED), (RELIABLE, VOLATILE)], RELIABLE, VOLATILE),
+    ],
+)
+def test_adapted_qos_matches_every_offer(
+    offers: list[tuple[ReliabilityPolicy, DurabilityPolicy]],
+    reliability: ReliabilityPolicy,
+    durability: DurabilityPolicy,
+) -> None:
+    profiles = [QoSProfile(depth=10, reliability=r, durability=d) for r, d in offers]
+    request = adapted_qos(profiles)
+    assert (request.reliability, request.durability) == (reliability, durability)
+    assert request.depth >= 1000
+
+
+@pytest.fixture
+def bench_env() -> Iterator[None]:
+    """Only with HARNESS_BENCH=1: the benchmark takes ~15 s and prints figures."""
+    if os.environ.get('HARNESS_BENCH') != '1':
+        pytest.skip('set HARNESS_BENCH=1 to measure recorder throughput')
+    yield
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process, from /proc."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+@pytest.mark.usefixtures('bench_env')
+def test_bench_recorder_keeps_up_with_two_1khz_streams(tmp_path: Path) -> None:
+    seconds = 10.0
+    bag = tmp_path / 'bag'
+    with ProcessGroup(tmp_path) as procs:
+        recorder = start_recorder(procs, bag, '/joint_states', '/saip_state')
+        publisher = start_publisher(procs, 'stream', '1000', str(seconds))
+        publisher.wait_for_output('published', timeout_s=60)
+        cpu = cpu_seconds(recorder.pid)
+        recorder.send(signal.SIGINT)
+        assert recorder.wait() == 0
+    sent = int(publisher.output().split('published ')[1].split()[0])
+    with Reader(bag) as reader:
+        got = {c.topic: c.msgcount for c in reader.connections}
+    print(f'\nsent {sent} per topic ({sent / seconds:.0f} Hz); recorded {got}; '
+          f'recorder CPU {cpu:.1f} s over ~{seconds:.0f} s')
+    assert min(got.values()) >= 0.99 * sent
+
+
+def main() -> None:
+    """`python test_recorder.py publish COUNT RATE_HZ | stream RATE_HZ SECONDS | saip COUNT 0`."""
+    parser = argparse.ArgumentParser()
+    parser.add_argument('mode', choices=['publish', 'stream', 'saip'])
+    parser.add_argument('a', type=float)
+    parser.add_argument('b', type=float)
+    args = parser.parse_args()
+    if args.mode == 'publish':
+        publish_main(int(args.a), args.b)
+    elif args.mode == 'saip':
+        saip_main(int(args.a))
+    else:
+        stream_main(args.a, args.b)
+
+
+if __name__ == '__main__':
+    main()
