@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Sequence
-from contextlib import suppress
 from typing import Any, Self
 
 import rclpy
@@ -18,7 +17,7 @@ from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
@@ -68,15 +67,15 @@ class SystemClient:
         self.node = Node(name, context=self._context, start_parameter_services=False)
         self._executor = SingleThreadedExecutor(context=self._context)
         self._executor.add_node(self.node)
+        self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, name=f"{name}_spin", daemon=True)
         self._thread.start()
         self._publishers: dict[str, Any] = {}
         self._param_clients: dict[str, AsyncParameterClient] = {}
 
     def _spin(self) -> None:
-        with suppress(ExternalShutdownException):  # close() shuts the context down
-            while self._context.ok():
-                self._executor.spin_once(timeout_sec=0.05)
+        while not self._stop.is_set():
+            self._executor.spin_once(timeout_sec=0.05)
 
     def __enter__(self) -> Self:
         return self
@@ -86,10 +85,11 @@ class SystemClient:
 
     def close(self) -> None:
         """Stop spinning, destroy the node, shut the context down."""
-        self._context.try_shutdown()
+        self._stop.set()
         self._thread.join(timeout=5.0)
         self._executor.shutdown()
         self.node.destroy_node()
+        self._context.try_shutdown()
 
     # --- topics ----------------------------------------------------------------------------
 

@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import importlib
 import os
-import struct
-import zlib
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -23,6 +21,7 @@ from typing import Any
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
+from PIL import Image
 
 from lwr_sim.world import CAMERA_NAME, MAX_RENDER_SIZE, World
 
@@ -38,22 +37,6 @@ def default_backend() -> str:
     """``MUJOCO_GL`` if it names a supported backend, else ``osmesa``."""
     backend = os.environ.get("MUJOCO_GL", "").strip().lower()
     return backend if backend in BACKENDS else "osmesa"
-
-
-def encode_png(rgb: NDArray[np.uint8]) -> bytes:
-    """PNG bytes (8-bit RGB, no filter, zlib level 6) of an (height, width, 3) uint8 array."""
-    if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
-        raise RenderError(f"need an (h, w, 3) uint8 image, got {rgb.dtype} {rgb.shape}")
-    height, width, _ = rgb.shape
-    rows = np.concatenate((np.zeros((height, 1), np.uint8), rgb.reshape(height, -1)), axis=1)
-
-    def chunk(kind: bytes, payload: bytes) -> bytes:
-        body = kind + payload
-        return struct.pack(">I", len(payload)) + body + struct.pack(">I", zlib.crc32(body))
-
-    header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
-    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header)
-            + chunk(b"IDAT", zlib.compress(rows.tobytes(), 6)) + chunk(b"IEND", b""))
 
 
 def _gl_context(backend: str, width: int, height: int) -> Any:
@@ -119,7 +102,7 @@ class WorldRenderer:
     def save_png(self, path: str | Path) -> Path:
         """Write the current state as a PNG file at ``path``; returns the path."""
         path = Path(path)
-        path.write_bytes(encode_png(self.image()))
+        Image.fromarray(self.image()).save(path, format="PNG")
         return path
 
     def close(self) -> None:

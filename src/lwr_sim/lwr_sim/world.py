@@ -381,6 +381,15 @@ class World:
         substeps = max(1, round(duration / self.timestep))
         self._pushes.append((body, w.copy(), substeps))
 
+    def show(self, q: ArrayLike, phantom_displacement: ArrayLike | None = None) -> None:
+        """Pose the world at joint positions ``q`` [rad] and the phantom displaced from its
+        anchor by ``phantom_displacement`` [m], at rest: a recorded instant, for a picture."""
+        self.data.qpos[self._qadr] = self._joint_vector("q", q)
+        self.data.qvel[:] = 0.0
+        if phantom_displacement is not None and self._phantom >= 0:
+            self.data.qpos[self._phantom_qadr] = np.asarray(phantom_displacement, dtype=float)
+        mujoco.mj_forward(self.model, self.data)
+
     def tool_pose(self) -> tuple[Array, Array]:
         """Ground-truth tool position [m] and rotation matrix of ``lwr_tool`` in the base frame."""
         d = self.data

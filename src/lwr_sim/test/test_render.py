@@ -2,16 +2,15 @@
 
 import ctypes.util
 import os
-import struct
 import subprocess
 import sys
-import zlib
 from pathlib import Path
 
 import numpy as np
 import pytest
+from PIL import Image
 
-from lwr_sim.render import RenderError, WorldRenderer, encode_png
+from lwr_sim.render import RenderError, WorldRenderer
 from lwr_sim.scene import load_scene
 from lwr_sim.sim_parameters import SimParameters
 from lwr_sim.world import World
@@ -21,20 +20,10 @@ SCENE_FILE = Path(__file__).resolve().parents[3] / "config" / "scene.yaml"
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]
 
 
-def png_size(data: bytes) -> tuple[int, int]:
-    assert data[:8] == b"\x89PNG\r\n\x1a\n"
-    width, height = struct.unpack(">II", data[16:24])
-    return width, height
-
-
-def test_encode_png_round_trip() -> None:
-    rgb = np.arange(2 * 3 * 3, dtype=np.uint8).reshape(2, 3, 3)
-    data = encode_png(rgb)
-    assert png_size(data) == (3, 2)
-    idat = data.index(b"IDAT")
-    length = struct.unpack(">I", data[idat - 4:idat])[0]
-    rows = zlib.decompress(data[idat + 4:idat + 4 + length])
-    assert rows == b"".join(b"\x00" + row.tobytes() for row in rgb)
+def png_size(path: Path) -> tuple[int, int]:
+    with Image.open(path) as image:
+        assert image.format == "PNG"
+        return image.size
 
 
 @pytest.mark.skipif(OSMESA_MISSING, reason="libOSMesa not installed (apt-get install libosmesa6)")
@@ -47,9 +36,8 @@ def test_render_writes_png_of_expected_size(tmp_path: Path) -> None:
         second = renderer.save_png(tmp_path / "later.png")
         picture = renderer.image()
     for path in (first, second):
-        data = path.read_bytes()
-        assert len(data) > 1000
-        assert png_size(data) == (320, 240)
+        assert path.stat().st_size > 1000
+        assert png_size(path) == (320, 240)
     assert picture.shape == (240, 320, 3)
     assert picture.std() > 5.0  # not a blank frame
 

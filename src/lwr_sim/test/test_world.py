@@ -250,3 +250,12 @@ def test_joint_damping_and_friction_parameters_reach_the_model() -> None:
             for n in JOINT_NAMES]
     np.testing.assert_array_equal(world.model.dof_damping[dofs], damping)
     np.testing.assert_array_equal(world.model.dof_frictionloss[dofs], 0.5)
+
+
+def test_show_poses_the_arm_and_the_phantom_for_a_picture() -> None:
+    world = World(SimParameters(), load_scene(SCENE_FILE))
+    q = np.array([0.3, 0.2, -0.1, 1.5, 0.1, -0.9, 0.2])
+    world.show(q, (0.01, -0.02, 0.005))
+    state = world.step(np.zeros(7), braking=True)  # report what is shown, one cycle later
+    np.testing.assert_allclose(state.q, q, atol=1e-3)
+    np.testing.assert_allclose(state.phantom_displacement, (0.01, -0.02, 0.005), atol=2e-3)

@@ -1,0 +1,205 @@
+"""Run a scenario through the real nodes over DDS and record it to a bag.
+
+Starts ``lwr_sim``, ``saip_controller`` and the recorder as separate processes, exactly as
+``ros2 run`` would, and drives the scenario through topics and the standard parameter and
+simulator services only. Events are applied when the simulated time reaches them:
+
+* lockstep: at exactly their cycle. The runner pauses the simulator one cycle before the
+  event, sends it, waits until the controller can have it, and steps on, so a lockstep run is
+  reproducible whatever the machine's load;
+* realtime: as soon as the simulated time has passed them (a user at a keyboard).
+
+The run ends at ``duration``; every process is stopped (the recorder with SIGINT, so the bag
+is finalized), and the bag path is returned with the cycle at which each event took effect.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from harness.processes import ProcessGroup, wait_until
+from harness.scenario import Event, Reference, Scenario
+from harness.system import Collector, HarnessCallError, SystemClient
+from lwr_sim.description import JOINT_NAMES
+from saip_msgs.msg import LinkStatus, SaipState
+
+CONTROLLER = "/saip_controller"
+PERIOD_S = 0.001
+NS = 1_000_000_000
+# Time for a message to reach a subscriber on this host while the simulator waits; DDS on
+# localhost delivers in well under a millisecond, this is the margin for a loaded machine.
+DELIVERY_WAIT_S = 0.2
+# Lockstep runs ~1 kHz or faster and the runner polls at 20 Hz: pause this many cycles early,
+# then step to the event's cycle one by one.
+PAUSE_LEAD_CYCLES = 200
+
+
+@dataclass
+class RunResult:
+    """Where a run's data is and when each event took effect (cycle index = stamp / 1 ms)."""
+
+    scenario: Scenario
+    out_dir: Path
+    bag: Path
+    clock_mode: str
+    wall_time_s: float
+    event_cycles: list[tuple[str, int]] = field(default_factory=list)
+    logs: dict[str, Path] = field(default_factory=dict)
+
+
+def executable(install: Path, package: str) -> str:
+    """The file ``ros2 run PACKAGE PACKAGE`` executes."""
+    path = install / package / "lib" / package / package
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} is missing: run `make setup` first")
+    return str(path)
+
+
+def stamp_ns(msg: JointState | SaipState) -> int:
+    return msg.header.stamp.sec * NS + msg.header.stamp.nanosec
+
+
+def run_scenario(
+    scenario: Scenario, out_dir: Path, clock_mode: str = "lockstep",
+    install: Path | None = None, on_progress: Callable[[str], None] = print,
+) -> RunResult:
+    """Run one scenario over DDS; the bag goes to ``out_dir/bag``."""
+    install = install or Path(__file__).resolve().parents[1] / "install"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    logs = out_dir / "logs"
+    logs.mkdir(exist_ok=True)
+    bag = out_dir / "bag"
+    if bag.exists():
+        raise FileExistsError(f"{bag} exists: remove it or choose another output")
+    sim_args = [*scenario.ros_args("lwr_sim"), "-p", f"clock_mode:={clock_mode}"]
+    started = time.monotonic()
+    with ProcessGroup(logs) as procs, SystemClient() as client:
+        sim = procs.start("lwr_sim", [executable(install, "lwr_sim"), *sim_args])
+        ctl = procs.start("saip_controller", [executable(install, "saip_controller"),
+                                              *scenario.ros_args("saip_controller")])
+        recorder = procs.start("recorder", [sys.executable, "-m", "harness.recorder",
+                                            "-o", str(bag), *scenario.record])
+        for topic in scenario.record:
+            if topic != "/diagnostics":
+                recorder.wait_for_output(f"Subscribed to topic '{topic}'", timeout_s=60.0)
+        joints = client.collect(JointState, "/joint_states")
+        states = client.collect(SaipState, f"{CONTROLLER}/state")
+        link = client.collect(LinkStatus, "/lwr_sim/link_status")
+        wait_until(lambda: any(s.mode == LinkStatus.MODE_COMMAND for s in link.snapshot()),
+                   "the FRI link in command mode", 60.0)
+        on_progress(f"[{scenario.name}] {clock_mode}: link in command mode, running "
+                    f"{scenario.duration:g} s")
+        driver = _Driver(client, joints, states, clock_mode == "lockstep")
+        event_cycles = driver.run(scenario, on_progress)
+        recorder.send(signal.SIGINT)
+        recorder.wait(timeout_s=60.0)
+        for proc in (ctl, sim):
+            if not proc.running():
+                raise RuntimeError(f"{proc.name} died during the run:\n{proc.output()}")
+    return RunResult(scenario, out_dir, bag, clock_mode, time.monotonic() - started,
+                     event_cycles, {p.name: p.log_path for p in procs.processes})
+
+
+class _Driver:
+    """Applies a scenario's events and references as simulated time passes."""
+
+    def __init__(self, client: SystemClient, joints: Collector, states: Collector,
+                 lockstep: bool) -> None:
+        self.client = client
+        self.joints = joints
+        self.states = states
+        self.lockstep = lockstep
+
+    def now_ns(self) -> int:
+        last = self.joints.snapshot()[-1:]
+        return stamp_ns(last[0]) if last else 0
+
+    def run(self, scenario: Scenario, on_progress: Callable[[str], None]) -> list[tuple[str, int]]:
+        applied: list[tuple[str, int]] = []
+        timeline = [(e.t, e) for e in scenario.events]
+        for ref in scenario.references:
+            n = int((ref.stop - ref.start) / ref.period)
+            timeline += [(ref.start + k * ref.period, ref) for k in range(n + 1)]
+        timeline.sort(key=lambda item: item[0])
+        for t, item in timeline:
+            if isinstance(item, Event):
+                cycle = self._reach(round(t * NS) - round(PERIOD_S * NS), scenario, exact=True)
+                self._apply(item)
+                self._resume()
+                applied.append((item.label or item.kind, cycle + 1))
+                on_progress(f"[{scenario.name}] t={t:g} s: {item.label or item.kind}")
+            else:  # reference samples follow simulated time without stopping it
+                self._reach(round(t * NS), scenario, exact=False)
+                self._stream(item, t)
+        self._reach(round(scenario.duration * NS), scenario, exact=False)
+        return applied
+
+    def _reach(self, target_ns: int, scenario: Scenario, exact: bool) -> int:
+        """Wait until the simulation has published the state at target_ns; with ``exact`` in
+        lockstep, stop right there (paused). Returns the cycle reached."""
+        timeout = max(60.0, 30.0 * scenario.duration)
+        period_ns = round(PERIOD_S * NS)
+        if not (exact and self.lockstep):
+            wait_until(lambda: self.now_ns() >= target_ns, f"simulated time {target_ns / NS:g} s",
+                       timeout)
+            return self.now_ns() // period_ns
+        wait_until(lambda: self.now_ns() >= target_ns - PAUSE_LEAD_CYCLES * period_ns,
+                   f"simulated time {target_ns / NS:g} s", timeout)
+        self.client.sim("pause", True)
+        time.sleep(DELIVERY_WAIT_S)  # the last states in flight land
+        if self.now_ns() > target_ns:
+            raise RuntimeError(f"overshot the event at {target_ns / NS:g} s (now "
+                               f"{self.now_ns() / NS:g} s): raise PAUSE_LEAD_CYCLES")
+        while self.now_ns() < target_ns:
+            count = len(self.joints)
+            self.client.sim("step")
+            wait_until(lambda c=count: len(self.joints) > c, "one stepped cycle")
+        return self.now_ns() // period_ns
+
+    def _resume(self) -> None:
+        if self.lockstep:
+            time.sleep(DELIVERY_WAIT_S)  # the setpoint reaches the controller while paused
+            self.client.sim("pause", False)
+
+    def _apply(self, event: Event) -> None:
+        d = event.data
+        if event.kind == "pose":
+            quat = d.get("quat_xyzw") or _current_quat(self.states)
+            self.client.send_pose(d["xyz"], quat)
+        elif event.kind == "joints":
+            self._send_joints(d["positions"], d.get("velocities", []),
+                              d.get("accelerations", []))
+        elif event.kind == "set":
+            for result in self.client.set_parameters(CONTROLLER, **d):
+                if not result.successful:
+                    raise HarnessCallError(f"setting {dict(d)} refused: {result.reason}")
+        elif event.kind == "push":
+            self.client.push(d["link"], d["force"], d["duration"])
+        elif event.kind == "phantom":
+            self.client.move_phantom(d["xyz"])
+
+    def _stream(self, ref: Reference, t: float) -> None:
+        r, rd, rdd = ref.at(t)
+        self._send_joints(r, rd, rdd)
+
+    def _send_joints(self, positions: list[float], velocities: list[float],
+                     accelerations: list[float]) -> None:
+        msg = JointTrajectory(joint_names=list(JOINT_NAMES))
+        msg.points = [JointTrajectoryPoint(positions=[float(v) for v in positions],
+                                           velocities=[float(v) for v in velocities],
+                                           accelerations=[float(v) for v in accelerations])]
+        self.client.publish(JointTrajectory, f"{CONTROLLER}/target_joints", msg)
+
+
+def _current_quat(states: Collector) -> tuple[float, float, float, float]:
+    """The tool's orientation now: a pose event without one keeps it."""
+    o = states.snapshot()[-1].tool_pose.orientation
+    return (o.x, o.y, o.z, o.w)

@@ -1,0 +1,83 @@
+"""Scenario files and the DDS runner: events land at exactly their cycle in lockstep, and a
+run's report (summary.json, plots, picture) comes from its bag."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosproc import REPO_ROOT, isolate_this_process
+
+from harness.analysis import read_bag
+from harness.demo import report
+from harness.runner import run_scenario
+from harness.scenario import ScenarioError, load_scenario, scenario_from_dict
+
+SHORT = {
+    "name": "short",
+    "duration": 1.2,
+    "sim": {"scene_file": str(REPO_ROOT / "config" / "scene.yaml")},
+    "controller": {"e_max": 2.0},
+    "events": [
+        {"t": 0.4, "label": "go", "pose": {"xyz": [0.45, -0.2, 0.45]}},
+        {"t": 0.8, "label": "lower", "set": {"e_max": 0.5}},
+    ],
+    "render_at": ["1.0"],
+}
+
+
+@pytest.mark.parametrize(
+    ("change", "where"),
+    [
+        ({"duration": -1}, "duration"),
+        ({"events": [{"t": 1.0}]}, "events[0]"),
+        ({"events": [{"t": 1.0, "pose": {"xyz": [1, 2]}}]}, "events[0].pose.xyz"),
+        ({"events": [{"t": 1.0, "pose": {}, "set": {}}]}, "events[0]"),
+        ({"references": [{"kind": "joint_sine", "center": [0], "amplitude": [1, 2],
+                          "start": 0, "stop": 1, "frequency": 1}]}, "references[0].amplitude"),
+        ({"colour": "red"}, "<top>"),
+    ],
+)
+def test_bad_scenarios_name_the_field(change: dict[str, object], where: str) -> None:
+    with pytest.raises(ScenarioError) as info:
+        scenario_from_dict({**SHORT, **change}, "test.yaml")
+    assert info.value.where == where
+    assert "test.yaml" in str(info.value)
+
+
+def test_shipped_scenarios_load() -> None:
+    files = [REPO_ROOT / "config" / "demo.yaml",
+             *sorted((REPO_ROOT / "config" / "experiments").glob("*.yaml"))]
+    for path in files:
+        assert load_scenario(path).duration > 0
+
+
+def test_parameters_become_ros_args() -> None:
+    s = scenario_from_dict({**SHORT, "controller": {"e_max": 2.0, "tank_mode": "hard",
+                                                    "tank_energy_initial": [1.0, 2.5]}})
+    assert s.ros_args("saip_controller") == [
+        "--ros-args", "-p", "e_max:=2.0", "-p", "tank_mode:=hard",
+        "-p", "tank_energy_initial:=[1.0, 2.5]"]
+
+
+def test_a_lockstep_run_applies_events_at_their_cycle_and_reports_from_the_bag(
+    tmp_path: Path,
+) -> None:
+    isolate_this_process()
+    scenario = scenario_from_dict(SHORT)
+    result = run_scenario(scenario, tmp_path / "run", "lockstep", on_progress=lambda _: None)
+    assert result.event_cycles == [("go", 400), ("lower", 800)]
+    state = read_bag(result.bag)["/saip_controller/state"]
+    cycle = np.round(state.t * 1000).astype(int)
+    e_max = dict(zip(cycle, state["e_max"], strict=True))
+    assert (e_max[799], e_max[800]) == (2.0, 0.5)  # the change took effect at its cycle
+    target_x = dict(zip(cycle, state["target_pose.position.x"], strict=True))
+    assert target_x[399] != pytest.approx(0.45) and target_x[400] == pytest.approx(0.45)
+
+    summary = report(result, scenario)
+    assert json.loads((tmp_path / "run" / "summary.json").read_text()) == summary
+    assert summary["energy_total_peak_over_e_max_j"] <= 1e-6
+    for name in [*summary["files"]["plots"], *summary["files"]["pictures"]]:
+        assert (tmp_path / "run" / name).stat().st_size > 1000
