@@ -57,3 +57,15 @@ def test_invalid_start_up_parameter_is_refused_with_its_reason(tmp_path: Path) -
                                           "--ros-args", "-p", "tank_mode:=soft"])
         assert proc.wait(timeout_s=60.0) != 0
         assert "tank_mode" in proc.output() and "one of" in proc.output(), proc.output()
+
+
+def test_shipped_parameter_files_load(tmp_path: Path) -> None:
+    with ProcessGroup(tmp_path) as procs, GraphProbe() as graph:
+        for package in ("lwr_sim", "saip_controller"):
+            procs.start(package, [executable(package, package), "--ros-args", "--params-file",
+                                  str(REPO_ROOT / "config" / f"{package}.yaml")])
+        for package in ("lwr_sim", "saip_controller"):
+            graph.wait_for_service(f"/{package}/set_parameters", timeout_s=60.0)
+        assert ros2("param", "get", "/saip_controller", "e_max") == (0, "Double value is: 3.0\n")
+        assert ros2("param", "get", "/lwr_sim", "scene_file") == (
+            0, "String value is: config/scene.yaml\n")

@@ -221,6 +221,7 @@ class Schema(Generic[P]):
         for s in self.specs:
             default = list(s.default) if isinstance(s.default, tuple) else s.default
             default = default.value if isinstance(default, Enum) else default
+            default = str(default).lower() if isinstance(default, bool) else default  # YAML
             flag = " Read-only." if s.read_only else ""
             rows.append(
                 f"| `{s.name}` | {s.type.value} | `{default}` | {s.unit} | "

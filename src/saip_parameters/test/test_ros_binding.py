@@ -1,0 +1,59 @@
+"""The rclpy binding: declared descriptors, validated set requests, one snapshot swap."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+
+import pytest
+import rclpy
+from rcl_interfaces.msg import ParameterType
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from test_schema import SCHEMA, Example, Mode
+
+from saip_parameters.ros import ParameterBinding
+
+
+@pytest.fixture
+def node() -> Iterator[Node]:
+    context = Context()
+    rclpy.init(context=context, domain_id=1 + os.getpid() % 100)
+    n = Node("binding_test", context=context, start_parameter_services=False,
+             parameter_overrides=[Parameter("gain", value=4.0)])
+    try:
+        yield n
+    finally:
+        n.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def test_declares_every_parameter_with_its_descriptor(node: Node) -> None:
+    binding = ParameterBinding(node, SCHEMA)
+    assert binding.current.gain == 4.0  # the start-up override went through the schema
+    d = node.describe_parameter("period")
+    assert d.read_only and d.type == ParameterType.PARAMETER_DOUBLE and "[s]" in d.description
+    gain = node.describe_parameter("gain")
+    assert "(0, 10]" in gain.additional_constraints
+
+
+def test_a_bad_set_is_refused_with_the_reason_and_changes_nothing(node: Node) -> None:
+    seen: list[Example] = []
+    binding = ParameterBinding(node, SCHEMA, on_change=seen.append)
+    before = binding.current
+    (result,) = node.set_parameters([Parameter("mode", value="slow")])
+    assert not result.successful and "one of" in result.reason
+    results = node.set_parameters_atomically([Parameter("gain", value=5.0),
+                                              Parameter("weights", value=[0.9, 0.9])])
+    assert not results.successful and "sum to 1" in results.reason
+    assert binding.current is before and seen == [] and binding.rejected == 2
+    assert node.get_parameter("gain").value == 4.0
+
+
+def test_a_good_set_swaps_the_whole_snapshot(node: Node) -> None:
+    binding = ParameterBinding(node, SCHEMA)
+    result = node.set_parameters_atomically([Parameter("gain", value=6.0),
+                                             Parameter("mode", value="fast")])
+    assert result.successful
+    assert (binding.current.gain, binding.current.mode) == (6.0, Mode.FAST)
