@@ -16,8 +16,19 @@ setup:
 demo: setup
 	@$(IN_ENV) python -m harness.demo
 
+experiments: setup
+	@$(IN_ENV) python -m harness.experiments
+
+experiment: setup
+	@$(IN_ENV) python -m harness.experiments $(NAME)
+
 test: setup
 	@$(IN_ENV) python -m pytest
+
+# Not part of `make test`: a benchmark prints figures (out/bench/loop.json, loop.png).
+DURATION ?= 60
+bench: setup
+	@$(IN_ENV) python -m harness.bench --duration $(DURATION)
 
 lint: setup
 	@$(IN_ENV) ruff check .

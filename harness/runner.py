@@ -22,10 +22,12 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from harness.processes import ProcessGroup, wait_until
+from harness.processes import ProcessGroup, WaitTimeoutError, wait_until
 from harness.scenario import Event, Reference, Scenario
 from harness.system import Collector, HarnessCallError, SystemClient
 from lwr_sim.description import JOINT_NAMES
@@ -37,9 +39,12 @@ NS = 1_000_000_000
 # Time for a message to reach a subscriber on this host while the simulator waits; DDS on
 # localhost delivers in well under a millisecond, this is the margin for a loaded machine.
 DELIVERY_WAIT_S = 0.2
-# Lockstep runs ~1 kHz or faster and the runner polls at 20 Hz: pause this many cycles early,
-# then step to the event's cycle one by one.
+# Lockstep runs at several kHz: the runner watches the simulated time every POLL_S, pauses
+# this many cycles before an event (the pause request itself takes a few ms), then steps to
+# the event's cycle one by one.
 PAUSE_LEAD_CYCLES = 200
+POLL_S = 0.001
+ANSWER_WAIT_S = 5.0
 
 
 @dataclass
@@ -83,6 +88,9 @@ def run_scenario(
     started = time.monotonic()
     with ProcessGroup(logs) as procs, SystemClient() as client:
         sim = procs.start("lwr_sim", [executable(install, "lwr_sim"), *sim_args])
+        control = _SimControl(client)
+        if clock_mode == "lockstep":  # unanswered, it waits lockstep_timeout per cycle: hold
+            control.pause(True)       # it before it can pass an event unseen
         ctl = procs.start("saip_controller", [executable(install, "saip_controller"),
                                               *scenario.ros_args("saip_controller")])
         recorder = procs.start("recorder", [sys.executable, "-m", "harness.recorder",
@@ -93,11 +101,16 @@ def run_scenario(
         joints = client.collect(JointState, "/joint_states")
         states = client.collect(SaipState, f"{CONTROLLER}/state")
         link = client.collect(LinkStatus, "/lwr_sim/link_status")
-        wait_until(lambda: any(s.mode == LinkStatus.MODE_COMMAND for s in link.snapshot()),
-                   "the FRI link in command mode", 60.0)
+        tool = client.collect(PoseStamped, "/lwr_sim/tool_pose")
+        driver = _Driver(client, control, joints, states, tool, clock_mode == "lockstep")
+        in_command = lambda: any(s.mode == LinkStatus.MODE_COMMAND  # noqa: E731
+                                 for s in link.snapshot())
+        if driver.lockstep:  # step into command mode
+            while not in_command():
+                driver.step_one()
+        wait_until(in_command, "the FRI link in command mode", 60.0)
         on_progress(f"[{scenario.name}] {clock_mode}: link in command mode, running "
                     f"{scenario.duration:g} s")
-        driver = _Driver(client, joints, states, clock_mode == "lockstep")
         event_cycles = driver.run(scenario, on_progress)
         recorder.send(signal.SIGINT)
         recorder.wait(timeout_s=60.0)
@@ -108,15 +121,50 @@ def run_scenario(
                      event_cycles, {p.name: p.log_path for p in procs.processes})
 
 
+class _SimControl:
+    """lwr_sim's pause and step services on persistent clients, answers polled at POLL_S
+    (a stepped approach costs one call per cycle)."""
+
+    def __init__(self, client: SystemClient) -> None:
+        self._pause = client.node.create_client(SetBool, "/lwr_sim/pause")
+        self._step = client.node.create_client(Trigger, "/lwr_sim/step")
+        self.paused = False
+
+    def pause(self, paused: bool) -> None:
+        self._call(self._pause, SetBool.Request(data=paused))
+        self.paused = paused
+
+    def step(self) -> None:
+        self._call(self._step, Trigger.Request())
+
+    @staticmethod
+    def _call(client: object, request: object) -> None:
+        if not client.wait_for_service(timeout_sec=60.0):  # type: ignore[attr-defined]
+            raise HarnessCallError(f"service {client.srv_name} not available")  # type: ignore[attr-defined]
+        future = client.call_async(request)  # type: ignore[attr-defined]
+        _poll(future.done, f"{client.srv_name}", 60.0)  # type: ignore[attr-defined]
+        response = future.result()
+        if not response.success:
+            raise HarnessCallError(response.message)
+
+
 class _Driver:
     """Applies a scenario's events and references as simulated time passes."""
 
-    def __init__(self, client: SystemClient, joints: Collector, states: Collector,
-                 lockstep: bool) -> None:
+    def __init__(self, client: SystemClient, control: _SimControl, joints: Collector,
+                 states: Collector, tool: Collector, lockstep: bool) -> None:
         self.client = client
         self.joints = joints
         self.states = states
+        self.tool = tool
         self.lockstep = lockstep
+        self.control = control
+
+    def step_one(self) -> None:
+        """One cycle of the paused simulator; returns once its state is in."""
+        count = len(self.joints)
+        self.control.step()
+        _poll(lambda: len(self.joints) > count, "one stepped cycle", 60.0)
 
     def now_ns(self) -> int:
         last = self.joints.snapshot()[-1:]
@@ -147,32 +195,42 @@ class _Driver:
         lockstep, stop right there (paused). Returns the cycle reached."""
         timeout = max(60.0, 30.0 * scenario.duration)
         period_ns = round(PERIOD_S * NS)
+        lead_ns = target_ns - PAUSE_LEAD_CYCLES * period_ns if exact else target_ns
+        if self.now_ns() < lead_ns or not (exact and self.lockstep):
+            if self.control.paused:
+                self.control.pause(False)
+            _poll(lambda: self.now_ns() >= lead_ns, f"simulated time {target_ns / NS:g} s",
+                  timeout)
         if not (exact and self.lockstep):
-            wait_until(lambda: self.now_ns() >= target_ns, f"simulated time {target_ns / NS:g} s",
-                       timeout)
             return self.now_ns() // period_ns
-        wait_until(lambda: self.now_ns() >= target_ns - PAUSE_LEAD_CYCLES * period_ns,
-                   f"simulated time {target_ns / NS:g} s", timeout)
-        self.client.sim("pause", True)
-        time.sleep(DELIVERY_WAIT_S)  # the last states in flight land
+        if not self.control.paused:
+            self.control.pause(True)
+            time.sleep(DELIVERY_WAIT_S)  # the last states in flight land
         if self.now_ns() > target_ns:
             raise RuntimeError(f"overshot the event at {target_ns / NS:g} s (now "
                                f"{self.now_ns() / NS:g} s): raise PAUSE_LEAD_CYCLES")
         while self.now_ns() < target_ns:
-            count = len(self.joints)
-            self.client.sim("step")
-            wait_until(lambda c=count: len(self.joints) > c, "one stepped cycle")
+            self.step_one()
+        # Wait for the controller's ~/state of this cycle: then the event cannot reach it a
+        # cycle early, and a pose event keeps this cycle's orientation. The harness' collector
+        # can miss one sample under load; then the newest state received stands in.
+        try:
+            _poll(lambda: any(stamp_ns(m) >= target_ns for m in self.states.snapshot()[-20:]),
+                  "the controller's state", ANSWER_WAIT_S)
+        except WaitTimeoutError:
+            print(f"runner: no ~/state of the cycle before the event at {target_ns / NS:g} s "
+                  "received; using the newest", file=sys.stderr)
         return self.now_ns() // period_ns
 
     def _resume(self) -> None:
         if self.lockstep:
             time.sleep(DELIVERY_WAIT_S)  # the setpoint reaches the controller while paused
-            self.client.sim("pause", False)
+            self.control.pause(False)
 
     def _apply(self, event: Event) -> None:
         d = event.data
         if event.kind == "pose":
-            quat = d.get("quat_xyzw") or _current_quat(self.states)
+            quat = d.get("quat_xyzw") or _current_quat(self.states, self.tool)
             self.client.send_pose(d["xyz"], quat)
         elif event.kind == "joints":
             self._send_joints(d["positions"], d.get("velocities", []),
@@ -199,7 +257,24 @@ class _Driver:
         self.client.publish(JointTrajectory, f"{CONTROLLER}/target_joints", msg)
 
 
-def _current_quat(states: Collector) -> tuple[float, float, float, float]:
-    """The tool's orientation now: a pose event without one keeps it."""
-    o = states.snapshot()[-1].tool_pose.orientation
+def _poll(condition: Callable[[], bool], what: str, timeout_s: float) -> None:
+    """`wait_until` at POLL_S: a lockstep simulation advances several cycles per ms."""
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > deadline:
+            raise WaitTimeoutError(f"timed out after {timeout_s} s waiting for {what}")
+        time.sleep(POLL_S)
+
+
+def _current_quat(states: Collector, tool: Collector) -> tuple[float, float, float, float]:
+    """The tool's orientation now: a pose event without one keeps it. From the controller's
+    ~/state, or from the simulator's tool pose if the harness has received no state yet."""
+    recent = states.snapshot()[-20:]
+    if recent:
+        o = max(recent, key=stamp_ns).tool_pose.orientation
+    else:
+        poses = tool.snapshot()[-20:]
+        if not poses:
+            raise HarnessCallError("no tool pose received: cannot keep the tool's orientation")
+        o = max(poses, key=stamp_ns).pose.orientation
     return (o.x, o.y, o.z, o.w)

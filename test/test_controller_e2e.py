@@ -7,6 +7,7 @@ standard parameter services only, and checks what ``~/state``, ``joint_states`` 
 
 from __future__ import annotations
 
+import json
 import math
 import signal
 import sys
@@ -164,3 +165,29 @@ def _xyz(pose: object) -> tuple[float, float, float]:
 def _quat(pose: object) -> tuple[float, float, float, float]:
     o = pose.orientation  # type: ignore[attr-defined]
     return (o.x, o.y, o.z, o.w)
+
+
+def test_realtime_loop_answers_pauses_steps_and_writes_its_record(tmp_path: Path) -> None:
+    """The realtime cycle thread takes commands itself; pause/step and the record still work."""
+    isolate_this_process()
+    record = tmp_path / "record.json"
+    with ProcessGroup(tmp_path) as procs, SystemClient() as client:
+        procs.start("saip_controller", [executable("saip_controller")])
+        sim = procs.start("lwr_sim", [executable("lwr_sim"), "--ros-args",
+                                      "-p", f"loop_record_file:={record}"])
+        states = client.collect(SaipState, f"{CONTROLLER}/state")
+        client.wait_for_messages(states, 1, timeout_s=60.0)
+        sleep_sim(states, 0.2)
+        client.sim("pause", True)
+        count = settled(states)
+        last = max(stamp_ns(s) for s in states.snapshot())
+        client.sim("step")
+        client.wait_for_messages(states, count + 1)
+        settled(states)
+        assert max(stamp_ns(s) for s in states.snapshot()) == last + 1_000_000  # one cycle
+        client.sim("pause", False)
+        sleep_sim(states, 0.5)
+        sim.stop()
+    data = json.loads(record.read_text())  # from the first answered cycle on
+    assert data["cycles"] > 0 and data["answered"] > 0
+    assert data["period"]["n"] > 0

@@ -186,6 +186,7 @@ class FriLink:
         self._answer: NDArray[np.float64] | None = None
         self._held = np.zeros(self._n)
         self._good_streak = 0
+        self.last_latency = math.nan  # [s] of the last command answering a sent state
         self._counts = dict.fromkeys(
             ("answered", "consecutive_misses", "total_misses", "bridged", "late", "duplicates",
              "unknown_stamps", "rejected", "saturated", "faults"), 0)
@@ -221,6 +222,7 @@ class FriLink:
             return CommandVerdict.UNKNOWN_STAMP
         cycle, sent_time = sent
         latency = max(0.0, now - sent_time)
+        self.last_latency = latency
         if stamp != self._pending:
             self._counts["late"] += 1
             if self._cycle - cycle < len(self._in_time):  # its slot is not reused yet

@@ -1,14 +1,19 @@
 """The ``lwr_sim`` node: the MuJoCo LWR 4+ behind an FRI-like link, over DDS.
 
 A thin shell: `World` (MuJoCo) and `FriLink` (FRI semantics) do the work; this node moves
-their data to and from messages. One cycle, in its own thread (never an rclpy timer, whose
+their data to and from messages. One cycle, in the main thread (never an rclpy timer, whose
 period drifts):
 
 1. ``FriLink.tick`` closes the previous cycle: the command answering the last state counts if
    it arrived in time, otherwise the previous one is held (or the arm brakes);
 2. ``World.step`` advances the physics one cycle with that torque;
 3. the new state goes out on ``joint_states`` stamped with the simulation time, which the
-   controller echoes in its ``torque_command``.
+   controller echoes in its ``torque_command``;
+4. the cycle thread takes commands itself until the cycle's deadline (`HotSubscription`);
+   once the answer is in (or at the deadline) it publishes the cycle's auxiliary topics
+   (``/clock``, link status, tool pose, contacts), so they never delay a command.
+
+Services and parameters run on an executor in a background thread (docs/performance.md).
 
 Clocking (``clock_mode``): *realtime* paces cycles against absolute wall-clock deadlines;
 *lockstep* waits after each state for the command answering it (up to ``lockstep_timeout``),
@@ -20,14 +25,16 @@ from __future__ import annotations
 
 import threading
 import time
+from array import array
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, WrenchStamped
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -36,19 +43,23 @@ from std_srvs.srv import SetBool, Trigger
 
 from lwr_sim.description import BASE_FRAME
 from lwr_sim.fri import CommandVerdict, FriLink, Mode
+from lwr_sim.loop_record import LoopRecord
 from lwr_sim.scene import Pose, Scene, SceneError, load_scene
 from lwr_sim.sim_parameters import SCHEMA, SimParameters
 from lwr_sim.world import StepResult, World, WorldError
 from saip_msgs.msg import ContactStatus, LinkStatus, TorqueCommand
 from saip_msgs.srv import ApplyPush, SetPhantomPose
 from saip_parameters import ParameterError
+from saip_parameters.hot_loop import BackgroundExecutor, GcPacer, HotSubscription, tune_process
 from saip_parameters.ros import ParameterBinding
 
 NODE_NAME = "lwr_sim"
 NS_PER_S = 1_000_000_000
 # One state out and one command in per cycle: only the newest matters, never a backlog.
 CYCLE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
-STATUS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+# Publishers keep a history, so a slow reliable reader (the recorder) gets every message
+# while the controller's depth-1 reader still takes only the newest.
+PUBLISH_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def stamp_of(cycle: int, cycle_ns: int) -> Time:
@@ -70,95 +81,132 @@ class LwrSimNode(Node):
         self._index = {name: i for i, name in enumerate(self._names)}
         self._cycle_ns = round(p.cycle_time * NS_PER_S)
         self._lockstep = p.clock_mode == "lockstep"
-        self._lock = threading.Lock()  # FriLink and World: loop thread vs executor callbacks
-        self._answered = threading.Event()
+        self._lock = threading.Lock()  # FriLink and World: cycle thread vs service callbacks
         self._running = threading.Event()
         self._running.set()
         self._paused = False
-        self.fatal_error: Exception | None = None
         self._steps_requested = 0
         self._stop = threading.Event()
         self._reset_link(self._world.reset())
 
-        self._pub_state = self.create_publisher(JointState, "joint_states", CYCLE_QOS)
-        self._pub_clock = self.create_publisher(Clock, "/clock", CYCLE_QOS)
-        self._pub_status = self.create_publisher(LinkStatus, "~/link_status", STATUS_QOS)
-        self._pub_pose = self.create_publisher(PoseStamped, "~/tool_pose", STATUS_QOS)
+        self._pub_state = self.create_publisher(JointState, "joint_states", PUBLISH_QOS)
+        self._pub_clock = self.create_publisher(Clock, "/clock", PUBLISH_QOS)
+        self._pub_status = self.create_publisher(LinkStatus, "~/link_status", PUBLISH_QOS)
+        self._pub_pose = self.create_publisher(PoseStamped, "~/tool_pose", PUBLISH_QOS)
         self._pub_robot_wrench = self.create_publisher(
-            WrenchStamped, "~/contact_wrench", STATUS_QOS
+            WrenchStamped, "~/contact_wrench", PUBLISH_QOS
         )
         self._pub_phantom_wrench = self.create_publisher(
-            WrenchStamped, "~/phantom_wrench", STATUS_QOS
+            WrenchStamped, "~/phantom_wrench", PUBLISH_QOS
         )
-        self._pub_contact = self.create_publisher(ContactStatus, "~/contact_status", STATUS_QOS)
-        self.create_subscription(TorqueCommand, "torque_command", self._on_command, CYCLE_QOS)
+        self._pub_contact = self.create_publisher(ContactStatus, "~/contact_status", PUBLISH_QOS)
+        self._commands = HotSubscription(self, TorqueCommand, "torque_command", CYCLE_QOS)
         self.create_service(Trigger, "~/reset", self._srv_reset)
         self.create_service(SetBool, "~/pause", self._srv_pause)
         self.create_service(Trigger, "~/step", self._srv_step)
         self.create_service(SetPhantomPose, "~/set_phantom_pose", self._srv_phantom)
         self.create_service(ApplyPush, "~/apply_push", self._srv_push)
 
+        # The state message is built once; its arrays are written in place through numpy views.
         self._state_msg = JointState(name=list(self._names))
         self._state_msg.header.frame_id = BASE_FRAME
-        self._loop = threading.Thread(target=self._run, name="lwr_sim_cycle", daemon=True)
+        self._state_views = []
+        for field in ("position", "velocity", "effort"):
+            setattr(self._state_msg, field, array("d", bytes(8 * len(self._names))))
+            self._state_views.append(np.frombuffer(getattr(self._state_msg, field)))  # its copy
         self.get_logger().info(
             f"{len(self._names)} joints, {p.clock_mode} clock, cycle {p.cycle_time * 1e3:g} ms, "
             f"gravity {'by the robot' if p.gravity_by_robot else 'not compensated'}, "
             f"scene: {p.scene_file or 'arm alone'}"
         )
 
-    def start(self) -> None:
-        """Start the cycle thread (after the executor spins, so commands are received)."""
-        self._loop.start()
-
-    def shutdown(self) -> None:
-        """Stop the cycle thread and wait for it."""
+    def stop(self) -> None:
+        """Make the cycle loop return (from another thread); idempotent."""
         self._stop.set()
-        self._answered.set()
         self._running.set()
-        if self._loop.is_alive():
-            self._loop.join(timeout=5.0)
+
+    def _counters(self) -> dict[str, int]:
+        with self._lock:
+            s = self._link.status()
+        return {"cycles": s.cycles, "answered": s.answered, "total_misses": s.total_misses,
+                "late": s.late, "duplicates": s.duplicates, "rejected": s.rejected,
+                "unknown_stamps": s.unknown_stamps}
+
+    def write_record(self) -> None:
+        """Write the run's record (from the first answered cycle on) if ``loop_record_file``."""
+        path = self._params.current.loop_record_file
+        if path and self._record_base is not None:
+            base = self._record_base
+            counters = {k: v - base[k] for k, v in self._counters().items()}
+            self.record.write(Path(path), {**counters, "mode": self._link.mode.name})
+
+    def destroy_node(self) -> None:
+        """Release the hot subscription's wait set, then the node."""
+        self._commands.destroy()
+        super().destroy_node()
 
     # --- the cycle -------------------------------------------------------------------------
 
     def _reset_link(self, result: StepResult) -> None:
         self._link = FriLink(self._params.current, self._world.joint_limits)
+        self.record = LoopRecord(self._params.current.cycle_time)
+        self._record_base: dict[str, int] | None = None  # link counters when recording began
         self._result = result
         self._cycle = 0
 
-    def _run(self) -> None:
-        try:
-            self._cycles()
-        except Exception as exc:  # a dead cycle thread must not leave a silent node behind
-            if not self.context.ok():  # shutting down (SIGINT/SIGTERM): publishers are gone
-                return
-            self.fatal_error = exc
-            self.get_logger().fatal(f"simulation cycle failed: {exc!r}; shutting down")
-            self.context.try_shutdown()
-
-    def _cycles(self) -> None:
+    def run(self) -> None:
+        """The cycle loop, until `stop` or shutdown; call from the main thread."""
         period = self._params.current.cycle_time
-        self._publish_cycle()
-        deadline = time.monotonic() + period
-        while not self._stop.is_set():
-            if not self._wait_turn():
-                deadline = time.monotonic() + period  # no catch-up burst after a pause
+        gc_pacer = GcPacer()
+        try:
+            self._publish_state()
+            deadline = time.monotonic() + period
+            while not self._stop.is_set() and self.context.ok():
+                if not self._wait_turn():
+                    deadline = time.monotonic() + period  # no catch-up burst after a pause
+                    continue
+                if self._lockstep:
+                    self._take_commands(time.monotonic()
+                                        + self._params.current.lockstep_timeout, until_answer=True)
+                else:
+                    self._take_commands(deadline, until_answer=False)
+                    deadline += period
+                    if time.monotonic() > deadline:  # overran a whole cycle: re-anchor
+                        deadline = time.monotonic() + period
+                with self._lock:
+                    decision = self._link.tick(self._link_time(), self._result.q,
+                                               self._result.qd)
+                    self._result = self._world.step(decision.tau, braking=decision.braking)
+                    self._cycle += 1
+                if self._record_base is None and decision.answered:
+                    self._record_base = self._counters()  # the loop is closed: measure from here
+                self._publish_state()
+                if decision.mode_changed:
+                    self._log_mode(decision.mode, decision.reason.value)
+                gc_pacer.cycle_done()
+        finally:
+            gc_pacer.stop()
+
+    def _take_commands(self, until: float, until_answer: bool) -> None:
+        """Take commands until the monotonic time ``until`` (lockstep: or the answer).
+
+        Once the answer is in, the cycle's auxiliary topics go out; at the latest at ``until``.
+        """
+        aux_pending = True
+        while True:
+            remaining = until - time.monotonic()
+            msg = self._commands.take(remaining)
+            if msg is None:
+                if remaining <= 0.0 or self._stop.is_set() or not self.context.ok():
+                    break
                 continue
-            if self._lockstep:
-                self._answered.wait(self._params.current.lockstep_timeout)
-            else:
-                _sleep_until(deadline)
-                deadline += period
-                if time.monotonic() > deadline:  # overran a whole cycle: re-anchor, don't burst
-                    deadline = time.monotonic() + period
-            with self._lock:
-                now = self._link_time()
-                decision = self._link.tick(now, self._result.q, self._result.qd)
-                self._result = self._world.step(decision.tau, braking=decision.braking)
-                self._cycle += 1
-            if decision.mode_changed:
-                self._log_mode(decision.mode, decision.reason.value)
-            self._publish_cycle()
+            if self._on_command(msg) and aux_pending:
+                if until_answer:
+                    break
+                self._publish_aux()
+                aux_pending = False
+        if aux_pending:
+            self._publish_aux()
 
     def _log_mode(self, mode: Mode, reason: str) -> None:
         # rclpy forbids one call site logging at two severities: one call per level.
@@ -185,19 +233,24 @@ class LwrSimNode(Node):
             return self._cycle * self._params.current.cycle_time
         return time.monotonic()
 
-    def _publish_cycle(self) -> None:
+    def _publish_state(self) -> None:
         r = self._result
         stamp = stamp_of(self._cycle, self._cycle_ns)
-        key = (stamp.sec, stamp.nanosec)
-        with self._lock:
-            self._answered.clear()
-            self._link.state_sent(key, self._link_time())
         msg = self._state_msg
         msg.header.stamp = stamp
-        msg.position = r.q.tolist()
-        msg.velocity = r.qd.tolist()
-        msg.effort = r.tau_msr.tolist()
+        position, velocity, effort = self._state_views
+        position[:], velocity[:], effort[:] = r.q, r.qd, r.tau_msr
+        with self._lock:
+            now = self._link_time()
+            self._link.state_sent((stamp.sec, stamp.nanosec), now)
         self._pub_state.publish(msg)
+        if self._record_base is not None and not self._lockstep:
+            self.record.state_sent(now)
+
+    def _publish_aux(self) -> None:
+        """This cycle's other topics, once its command is in (or missed)."""
+        r = self._result
+        stamp = self._state_msg.header.stamp
         self._pub_clock.publish(Clock(clock=stamp))
         p = self._params.current
         if self._cycle % p.status_decimation == 0:
@@ -244,9 +297,8 @@ class LwrSimNode(Node):
         d.x, d.y, d.z = (float(v) for v in r.phantom_displacement)
         self._pub_contact.publish(contact)
 
-    # --- callbacks (executor thread) -------------------------------------------------------
-
-    def _on_command(self, msg: TorqueCommand) -> None:
+    def _on_command(self, msg: TorqueCommand) -> bool:
+        """Hand one command to the link; True if it answers the pending state in time."""
         key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
         tau = self._reorder(msg)
         with self._lock:
@@ -254,13 +306,16 @@ class LwrSimNode(Node):
                 verdict = self._link.on_command(key, np.full(len(self._names), np.nan), 0.0)
             else:
                 verdict = self._link.on_command(key, tau, self._link_time())
-        if verdict is CommandVerdict.ACCEPTED:
-            self._answered.set()
-        elif verdict is CommandVerdict.REJECTED:
+            latency = self._link.last_latency
+        if (verdict in (CommandVerdict.ACCEPTED, CommandVerdict.LATE) and not self._lockstep
+                and self._record_base is not None):
+            self.record.command(latency)
+        if verdict is CommandVerdict.REJECTED:
             self.get_logger().warning(
                 f"torque command rejected (names {list(msg.name)}, {len(msg.effort)} efforts)",
                 throttle_duration_sec=1.0,
             )
+        return verdict is CommandVerdict.ACCEPTED
 
     def _reorder(self, msg: TorqueCommand) -> np.ndarray | None:
         """Efforts in this robot's joint order, matched by name; None if they don't match."""
@@ -273,6 +328,8 @@ class LwrSimNode(Node):
                 return None
             tau[i] = effort
         return tau
+
+    # --- services (executor thread) --------------------------------------------------------
 
     def _srv_reset(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
         with self._lock:
@@ -323,13 +380,6 @@ class LwrSimNode(Node):
         return res
 
 
-def _sleep_until(deadline: float) -> None:
-    """Sleep until the deadline; sleeping releases the GIL, so commands keep arriving."""
-    remaining = deadline - time.monotonic()
-    if remaining > 0.0:
-        time.sleep(remaining)
-
-
 def _finite(value: float) -> float:
     """Statistics of an empty window are inf; messages carry 0 instead (the counters tell)."""
     return value if np.isfinite(value) else 0.0
@@ -348,24 +398,32 @@ def _pose_msg(stamp: Time, r: StepResult) -> PoseStamped:
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``ros2 run lwr_sim lwr_sim``."""
     rclpy.init(args=args)
+    tune_process()
     node: LwrSimNode | None = None
-    executor = SingleThreadedExecutor()
+    background: BackgroundExecutor | None = None
+    failed = False
     try:
         node = LwrSimNode()
-        executor.add_node(node)
-        node.start()
-        executor.spin()
+        background = BackgroundExecutor(node)
+        node.run()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ParameterError as exc:  # an invalid start-up parameter: refuse to start, say why
         rclpy.logging.get_logger(NODE_NAME).fatal(str(exc))
         raise SystemExit(2) from None
+    except Exception as exc:  # a dead cycle must not leave a silent node behind
+        if rclpy.ok():  # not a shutdown (SIGINT/SIGTERM) that took the publishers away
+            rclpy.logging.get_logger(NODE_NAME).fatal(
+                f"simulation cycle failed: {exc!r}; shutting down")
+            failed = True
     finally:
         if node is not None:
-            node.shutdown()
-        executor.shutdown()
+            node.stop()
+            node.write_record()
+        if background is not None:
+            background.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-    if node is not None and node.fatal_error is not None:
+    if failed:
         raise SystemExit(1)

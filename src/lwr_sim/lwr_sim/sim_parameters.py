@@ -118,6 +118,10 @@ class SimParameters:
     publish_contacts: bool = _param(
         True, _B, "", "Publish contact wrenches and the energy/power transferred to the phantom.",
         read_only=False)
+    loop_record_file: str = _param(
+        "", _S, "", "realtime: at shutdown, write every cycle's command latency and state "
+        "period from the first answered cycle on (histograms, per-second maxima, link counters) "
+        "as JSON to this file; empty: don't.")
 
     def __post_init__(self) -> None:
         SCHEMA.check(self)

@@ -7,11 +7,16 @@ come on ``~/target_pose`` and ``~/target_joints``; parameters are declared from 
 (`saip_controller.core.parameters`) and changed through the standard parameter services,
 validated there and applied at the next cycle. The policy for every refused input is in the
 README ("Safe behaviour").
+
+The cycle runs in the main thread, which takes ``joint_states`` itself (`HotSubscription`) and
+writes the diagnostics between two states; setpoints and parameter services run on an
+executor in a background thread (docs/performance.md).
 """
 
 from __future__ import annotations
 
 import time
+from array import array
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +24,7 @@ import rclpy
 from ament_index_python.packages import get_package_share_directory
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -45,6 +50,7 @@ from saip_controller.messages import (
 )
 from saip_msgs.msg import SaipState, TorqueCommand
 from saip_parameters import ParameterError
+from saip_parameters.hot_loop import BackgroundExecutor, GcPacer, HotSubscription, tune_process
 from saip_parameters.ros import ParameterBinding
 
 NODE_NAME = "saip_controller"
@@ -52,7 +58,11 @@ BASE_FRAME = "lwr_base_link"
 # Must match lwr_sim: one state in and one command out per cycle, only the newest matters.
 CYCLE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 SETPOINT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+# Publishers keep a history, so a slow reliable reader (the recorder) gets every message
+# while the simulator's depth-1 reader still takes only the newest.
+PUBLISH_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 DIAGNOSTICS_PERIOD_S = 1.0
+STATE_WAIT_S = 0.1  # longest wait for a state before the loop looks at diagnostics and shutdown
 
 
 def default_urdf() -> Path:
@@ -79,16 +89,17 @@ class SaipControllerNode(Node):
         self._last_stamp_ns = -1
         self._last_report_wall = time.monotonic()
 
-        self._pub_command = self.create_publisher(TorqueCommand, "torque_command", CYCLE_QOS)
-        self._pub_state = self.create_publisher(SaipState, "~/state", SETPOINT_QOS)
+        self._pub_command = self.create_publisher(TorqueCommand, "torque_command", PUBLISH_QOS)
+        self._pub_state = self.create_publisher(SaipState, "~/state", PUBLISH_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", SETPOINT_QOS)
-        self.create_subscription(JointState, "joint_states", self._on_state, CYCLE_QOS)
+        self._states = HotSubscription(self, JointState, "joint_states", CYCLE_QOS)
         self.create_subscription(PoseStamped, "~/target_pose", self._on_pose, SETPOINT_QOS)
         self.create_subscription(
             JointTrajectory, "~/target_joints", self._on_joints, SETPOINT_QOS
         )
-        self.create_timer(DIAGNOSTICS_PERIOD_S, self._report)
         self._command = TorqueCommand(name=list(self._model.joint_names))
+        self._command.effort = array("d", bytes(8 * len(self._model.joint_names)))
+        self._effort = np.frombuffer(self._command.effort)  # the message's copy, in place
         self._state = SaipState(name=list(self._model.joint_names))
         self._state.header.frame_id = BASE_FRAME
         self.get_logger().info(
@@ -98,6 +109,25 @@ class SaipControllerNode(Node):
         )
 
     # --- the cycle -------------------------------------------------------------------------
+
+    def run(self) -> None:
+        """Answer states until shutdown; diagnostics between two states. Main thread."""
+        gc_pacer = GcPacer()
+        try:
+            while self.context.ok():
+                msg = self._states.take(STATE_WAIT_S)
+                if msg is not None:
+                    self._on_state(msg)
+                    gc_pacer.cycle_done()
+                if time.monotonic() - self._last_report_wall >= DIAGNOSTICS_PERIOD_S:
+                    self._report()
+        finally:
+            gc_pacer.stop()
+
+    def destroy_node(self) -> None:
+        """Release the hot subscription's wait set, then the node."""
+        self._states.destroy()
+        super().destroy_node()
 
     def _on_state(self, msg: JointState) -> None:
         start = time.perf_counter()
@@ -129,7 +159,7 @@ class SaipControllerNode(Node):
         target = self._effective(self._target, self._last_state_wall, p)
         out = self._controller.step(q, qd, target, p.control_period)
         self._command.header.stamp = msg.header.stamp
-        self._command.effort = out.tau_applied.tolist()
+        self._effort[:] = out.tau_applied
         self._pub_command.publish(self._command)
         compute_s = time.perf_counter() - start
         self._publish_state(msg, out, target, compute_s, p)
@@ -198,19 +228,25 @@ class SaipControllerNode(Node):
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``ros2 run saip_controller saip_controller``."""
     rclpy.init(args=args)
+    tune_process()
     node: SaipControllerNode | None = None
-    executor = SingleThreadedExecutor()
+    background: BackgroundExecutor | None = None
     try:
         node = SaipControllerNode()
-        executor.add_node(node)
-        executor.spin()
+        background = BackgroundExecutor(node)
+        node.run()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ParameterError as exc:  # an invalid start-up parameter: refuse to start, say why
         rclpy.logging.get_logger(NODE_NAME).fatal(str(exc))
         raise SystemExit(2) from None
+    except Exception:
+        if rclpy.ok():
+            raise
+        # SIGINT/SIGTERM shut the context down mid-cycle: a publish failed, a clean stop.
     finally:
-        executor.shutdown()
+        if background is not None:
+            background.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

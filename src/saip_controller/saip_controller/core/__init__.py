@@ -3,7 +3,8 @@
 Modules, inside out: `screw` (chapter 2 helpers), `robot_model` (Pinocchio), `spatial_spring`
 (3.4)–(3.9), (3.20)–(3.21), `damping_compensation` (3.18), `safety_layer` (3.19)–(3.29),
 `energy_tanks` (chapter 4, multi-DOF reconstruction), `feedforward` (3.30)–(3.33),
-`parameters` (the schema) and `saip_step` (Fig. 4.5).
+`parameters` (the schema), `saip_step` (Fig. 4.5) and the experiment fixture
+`fault_injection` (a faulty upper layer, Figs 6.11–6.14).
 """
 
 from .damping_compensation import (
@@ -14,6 +15,7 @@ from .damping_compensation import (
 )
 from .energy_tanks import EnergyTanks, TankMode, tank_torque
 from .errors import InputError, ModelError, ParameterError, SaipError
+from .fault_injection import negative_damping_torque
 from .feedforward import JointReference, feedforward_torque
 from .parameters import (
     N_JOINTS,
@@ -82,6 +84,7 @@ __all__ = [
     "kinetic_energy",
     "manipulator_power",
     "markdown_table",
+    "negative_damping_torque",
     "parameter_spec",
     "potential_energy",
     "relative_configuration",

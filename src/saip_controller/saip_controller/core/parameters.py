@@ -86,6 +86,10 @@ class SaipParameters:
     setpoint_timeout: float = param(
         1.0, _D, "s", "A joint reference older than this stops feeding forward (its pose is "
         "held); 0: never.", minimum=0.0)
+    fault_negative_damping: tuple[float, ...] = _joints(
+        (0.0,) * N_JOINTS, "N·m·s/rad", "EXPERIMENT FIXTURE (Figs 6.11–6.14): a faulty upper "
+        "layer adds +d_i·q̇_i after the safety layer, through the tanks "
+        "(`core.fault_injection`); 0: no fault.", minimum=0.0)
     robot_description_file: str = param(
         "", _S, "", "URDF of the robot; empty: the LWR 4+ of the lwr_sim package.",
         read_only=True)

@@ -3,6 +3,7 @@
 1. Impedance / performance layer: spatial spring (3.6)–(3.9), joint damping (3.18),
    Coriolis compensation (3.18), feedforward (3.31), plus an optional upper-layer torque.
 2. Safety layer: λ scales the spring (3.23)–(3.24), then β the damping (3.27)–(3.28).
+   An experiment's injected fault (`fault_injection`) is added after it, above the tanks.
 3. Torque limits on the sum with gravity (gravity first), so that what is accounted next
    is what is applied.
 4. Passivity layer: the per-joint energy tanks (4.9, `energy_tanks`) book the exact work
@@ -30,6 +31,7 @@ from .damping_compensation import (
 )
 from .energy_tanks import EnergyTanks
 from .errors import InputError
+from .fault_injection import with_fault
 from .feedforward import JointReference, feedforward_torque
 from .parameters import SaipParameters
 from .robot_model import RobotModel
@@ -90,7 +92,8 @@ class SaipOutput(NamedTuple):
     Attributes:
         tau_applied: the command sent to the joints: tau_tank plus Ĝ(q) when the controller
             compensates gravity (excludes gravity when the robot does), (n,).
-        tau_desired: τ_c, the active torque before limits and tanks, (n,).
+        tau_desired: τ_c, the active torque before limits and tanks (with an injected
+            fault, `fault_injection`), (n,).
         tau_tank: the active torque the tanks delivered and accounted for, (n,).
         tau_gravity: the model's G(q), whoever compensates it, (n,).
         energy_kinetic: T_K (3.19).
@@ -142,6 +145,7 @@ class _Derived:
     G_i: CoStiffness
     b: FloatArray
     torque_limit: FloatArray
+    d_fault: FloatArray | None  # the experiment fixture's gains, None when all are zero
 
 
 class SaipController:
@@ -191,6 +195,8 @@ class SaipController:
             ),
             b=_ro(np.array(p.joint_damping)),
             torque_limit=_ro(limit),
+            d_fault=_ro(np.array(p.fault_negative_damping)) if any(p.fault_negative_damping)
+            else None,
         )
 
     def set_parameters(self, parameters: SaipParameters) -> None:
@@ -269,7 +275,8 @@ class SaipController:
         P_undamped = manipulator_power(tau_undamped, qd)
         P_damping_i = float(qd @ (d.b * qd))
         beta = damping_scale(P_undamped, P_damping_i, p.p_max) if p.power_limit_enabled else 1.0
-        tau_desired = tau_undamped + damping_torque(d.b, qd, beta)
+        # (an experiment's injected fault joins here: above the tanks, below the safety layer)
+        tau_desired = with_fault(tau_undamped + damping_torque(d.b, qd, beta), d.d_fault, qd)
         # 3. torque limits on τ_c + Ĝ, gravity first: 0 stays inside the active torque's range
         limit = d.torque_limit
         G = state.G

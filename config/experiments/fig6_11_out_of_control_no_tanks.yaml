@@ -1,0 +1,9 @@
+# Fig. 6.11: manipulator out of control: a faulty upper layer (negative damping on every joint), tanks_enabled: false.
+name: fig6_11_out_of_control_no_tanks
+description: A step at 0.5 s; at 0.8 s the fault fixture adds +d_i qd_i on every joint.
+duration: 3.0
+sim: {scene_file: config/scene.yaml}
+controller: {e_max: 3.0, p_max: 3.0, tanks_enabled: false}
+events:
+  - {t: 0.5, label: step, pose: {xyz: [0.45, -0.25, 0.40], quat_xyzw: [-0.0, 0.999784, 0.0, 0.020795]}}
+  - {t: 0.8, label: fault, set: {fault_negative_damping: [25.0, 25.0, 12.0, 12.0, 3.0, 3.0, 0.3]}}

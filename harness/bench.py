@@ -1,0 +1,312 @@
+"""``make bench``: the 1 kHz loop over DDS on this machine, beside its floor and the naive baseline.
+
+Three runs, one after the other, each in its own processes and ROS domain:
+
+1. the system: ``lwr_sim`` (realtime clock), ``saip_controller`` and ``harness.recorder`` as
+   separate processes, the arm following a slow circle of pose setpoints; latency and period
+   come from the simulator's own record of every cycle (``loop_record_file``), the controller's
+   compute time from ``~/state.compute_time`` in the bag;
+2. ``inprocess``: world + SAIP step in one process, no middleware (the floor);
+3. ``baseline``: the naive rclpy ping/pong loop (harness.bench_loops).
+
+CPU share and RSS of every process are sampled from /proc once a second. With ``--rt`` (the
+default where permitted) the simulator and the controller run under SCHED_FIFO, each pinned to
+its own core, the recorder under normal scheduling on any core. Writes ``loop.json`` and
+``loop.png`` to ``--out`` (default out/bench). Prints figures; asserts nothing.
+
+Usage: ``python -m harness.bench [--duration 60] [--baseline-duration 20] [--no-rt]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+from rosbags.highlevel import AnyReader
+
+from harness.processes import ProcessGroup, RosProcess, wait_until
+from harness.system import SystemClient
+from saip_msgs.msg import SaipState
+
+ROOT = Path(__file__).resolve().parents[1]
+INSTALL = ROOT / "install"
+RT_PRIORITY = 50
+CIRCLE_RADIUS_M = 0.05
+CIRCLE_PERIOD_S = 10.0
+SETPOINT_PERIOD_S = 0.1
+TARGETS = {"state_rate_hz": 999.5, "late_fraction": 0.001, "latency_p50_us": 150.0,
+           "latency_p99_us": 400.0, "compute_p99_us": 50.0}
+CLK_TCK = os.sysconf("SC_CLK_TCK")
+
+
+def executable(package: str) -> str:
+    """A node executable installed by colcon (what ``ros2 run`` starts)."""
+    return str(INSTALL / package / "lib" / package / package)
+
+
+def rt_permitted() -> bool:
+    """Whether this process may start children under SCHED_FIFO (root or CAP_SYS_NICE)."""
+    chrt = shutil.which("chrt")
+    return chrt is not None and subprocess.run(
+        [chrt, "-f", "1", "true"], capture_output=True, check=False).returncode == 0
+
+
+def rt_prefix(cpu: int | None, rt: bool) -> list[str]:
+    """``chrt -f P taskset -c CPU`` in front of a command (nothing without --rt)."""
+    if not rt:
+        return []
+    prefix = ["chrt", "-f", str(RT_PRIORITY)]
+    return prefix if cpu is None else [*prefix, "taskset", "-c", str(cpu)]
+
+
+class ProcStats:
+    """CPU share [%] and RSS [MB] of processes (each with its whole session), once a second."""
+
+    def __init__(self, processes: dict[str, RosProcess]) -> None:
+        self._processes = processes
+        self.samples: dict[str, list[tuple[float, float, float]]] = {n: [] for n in processes}
+
+    @staticmethod
+    def _session(leader: int) -> list[int]:
+        pids = []
+        for entry in Path("/proc").iterdir():
+            if entry.name.isdigit():
+                try:
+                    fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+                except OSError:
+                    continue
+                if int(fields[3]) == leader:  # field 6, session id
+                    pids.append(int(entry.name))
+        return pids
+
+    @staticmethod
+    def _read(pid: int) -> tuple[float, float]:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        cpu_s = (int(fields[11]) + int(fields[12])) / CLK_TCK  # utime + stime
+        rss_mb = int(fields[21]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+        return cpu_s, rss_mb
+
+    def sample(self) -> None:
+        """One sample of every process still running."""
+        now = time.monotonic()
+        for name, process in self._processes.items():
+            cpu = rss = 0.0
+            for pid in self._session(process.pid):
+                try:
+                    c, r = self._read(pid)
+                except OSError:
+                    continue
+                cpu, rss = cpu + c, rss + r
+            if cpu:
+                self.samples[name].append((now, cpu, rss))
+
+    def summary(self, name: str) -> dict[str, float]:
+        """CPU share over the samples; RSS at the end and its growth from the first sample."""
+        s = self.samples[name]
+        if len(s) < 2:
+            return {"cpu_percent": math.nan, "rss_mb": math.nan, "rss_growth_mb": math.nan}
+        # Growth from 10 % into the run: start-up allocations are not growth.
+        first = s[len(s) // 10]
+        return {"cpu_percent": 100.0 * (s[-1][1] - s[0][1]) / (s[-1][0] - s[0][0]),
+                "rss_mb": s[-1][2], "rss_growth_mb": s[-1][2] - first[2]}
+
+
+def ros_env(domain: int) -> dict[str, str]:
+    """An isolated ROS domain on this host for one run."""
+    return {"ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+            "PYTHONUNBUFFERED": "1",
+            "PYTHONPATH": os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH"))
+                                          if p)}
+
+
+def drive(client: SystemClient, until: float, stats: ProcStats) -> None:
+    """Send a slow circle of pose setpoints around the start pose; sample /proc meanwhile."""
+    got: list[SaipState] = []
+    sub = client.node.create_subscription(SaipState, "/saip_controller/state", got.append, 1)
+    wait_until(lambda: got, "a controller state", 60.0)
+    client.node.destroy_subscription(sub)
+    start = got[0].tool_pose
+    centre = (start.position.x, start.position.y, start.position.z)
+    quat = (start.orientation.x, start.orientation.y, start.orientation.z, start.orientation.w)
+    t0 = last_sample = time.monotonic()
+    while (now := time.monotonic()) < until:
+        phase = 2.0 * math.pi * (now - t0) / CIRCLE_PERIOD_S
+        client.send_pose((centre[0], centre[1] + CIRCLE_RADIUS_M * math.sin(phase),
+                          centre[2] + CIRCLE_RADIUS_M * (math.cos(phase) - 1.0)), quat)
+        if now - last_sample >= 1.0:
+            stats.sample()
+            last_sample = now
+        time.sleep(SETPOINT_PERIOD_S)
+
+
+def compute_times(bag: Path) -> np.ndarray:
+    """``compute_time`` [µs] of every ``~/state`` in the bag."""
+    values = []
+    with AnyReader([bag]) as reader:
+        connections = [c for c in reader.connections if c.topic == "/saip_controller/state"]
+        for connection, _t, raw in reader.messages(connections=connections):
+            values.append(reader.deserialize(raw, connection.msgtype).compute_time)
+    return np.asarray(values) * 1e6
+
+
+def run_system(out: Path, duration_s: float, rt: bool, record_all: bool) -> dict[str, object]:
+    """The three processes over DDS for duration_s; figures from the sim's record and the bag."""
+    record_file, bag = out / "sim_record.json", out / "bag"
+    shutil.rmtree(bag, ignore_errors=True)
+    record_file.unlink(missing_ok=True)
+    env = ros_env(101 + os.getpid() % 100)
+    os.environ.update(env)
+    topics = ["-a"] if record_all else ["/joint_states", "/torque_command",
+                                        "/saip_controller/state"]
+    with ProcessGroup(out / "logs", os.environ) as procs, SystemClient("bench_driver") as client:
+        controller = procs.start("saip_controller", [*rt_prefix(1, rt),
+                                                     executable("saip_controller")])
+        recorder = procs.start("recorder", [sys.executable, "-m", "harness.recorder",
+                                            "-o", str(bag), *topics])
+        sim = procs.start("lwr_sim", [*rt_prefix(0, rt), executable("lwr_sim"), "--ros-args",
+                                      "-p", f"loop_record_file:={record_file}"])
+        stats = ProcStats({"lwr_sim": sim, "saip_controller": controller,
+                           "recorder": recorder})
+        drive(client, time.monotonic() + duration_s, stats)
+        sim.stop()  # first, so every state it sent had its chance to be answered
+    record = json.loads(record_file.read_text())
+    compute = compute_times(bag)
+    lat, per = record["latency"], record["period"]
+    cycles = record["cycles"]
+    result: dict[str, object] = {
+        "state_rate_hz": cycles / record["wall_s"],
+        "command_rate_hz": lat["n"] / record["wall_s"],
+        "latency_us": {"p50": lat["p50_us"], "p99": lat["p99_us"], "p999": lat["p999_us"],
+                       "max": lat["max_us"]},
+        "late_fraction": record["total_misses"] / cycles,
+        "compute_us": {"p50": float(np.percentile(compute, 50)),
+                       "p99": float(np.percentile(compute, 99))},
+        "period_us": {"p50": per["p50_us"], "p99": per["p99_us"], "p999": per["p999_us"],
+                      "max": per["max_us"]},
+        "cycles": cycles, "wall_s": record["wall_s"], "link": {
+            k: record[k] for k in ("answered", "total_misses", "late", "mode")},
+        "reached_command_mode": "FRI link -> COMMAND" in sim.output(),
+        "processes": {name: stats.summary(name) for name in stats.samples},
+        "scheduling": "SCHED_FIFO, sim on CPU 0, controller on CPU 1" if rt else "default",
+        "recorded": "all topics" if record_all else topics,
+    }
+    result.update(result["processes"]["saip_controller"])  # type: ignore[arg-type]
+    return result
+
+
+def run_inprocess(out: Path, duration_s: float, rt: bool) -> dict[str, object]:
+    """The floor, in a child process (its /proc figures are its own)."""
+    path = out / "inprocess.json"
+    with ProcessGroup(out / "logs") as procs:
+        child = procs.start("inprocess", [*rt_prefix(0, rt), sys.executable, "-m",
+                                          "harness.bench_loops", "inprocess", "--out",
+                                          str(path), "--duration", str(duration_s)])
+        stats = ProcStats({"inprocess": child})
+        while child.running():
+            stats.sample()
+            time.sleep(1.0)
+    result = json.loads(path.read_text())
+    result.update(stats.summary("inprocess"))
+    return result
+
+
+def run_baseline(out: Path, duration_s: float) -> dict[str, object]:
+    """The naive rclpy loop (default scheduling, as first measured)."""
+    path = out / "baseline.json"
+    path.unlink(missing_ok=True)
+    env = ros_env(1 + (os.getpid() + 50) % 100 + 100)
+    with ProcessGroup(out / "logs", {**os.environ, **env}) as procs:
+        pong = procs.start("pong", [sys.executable, "-m", "harness.bench_loops", "pong"])
+        ping = procs.start("ping", [sys.executable, "-m", "harness.bench_loops", "ping",
+                                    "--out", str(path)])
+        stats = ProcStats({"ping": ping, "pong": pong})
+        end = time.monotonic() + duration_s
+        while time.monotonic() < end:
+            stats.sample()
+            time.sleep(1.0)
+        ping.stop()
+    result = json.loads(path.read_text())
+    result["processes"] = {name: stats.summary(name) for name in stats.samples}
+    result.update(result["processes"]["ping"])
+    return result
+
+
+def plot(out: Path) -> None:
+    """Latency histogram and period jitter over time, from the simulator's record."""
+    record = json.loads((out / "sim_record.json").read_text())
+    fig, (ax_lat, ax_jit) = plt.subplots(2, 1, figsize=(9, 7))
+    for key, label in (("latency", "command latency"), ("period", "state period")):
+        bins = record[key]["bins"]
+        x = np.array([int(k) for k in bins]) * record[key]["bin_us"]
+        ax_lat.bar(x, list(bins.values()), width=record[key]["bin_us"], label=label, alpha=0.6)
+    ax_lat.axvline(1000.0, color="k", ls="--", lw=0.8, label="1 ms deadline")
+    ax_lat.set(yscale="log", xlabel="µs", ylabel="cycles", xlim=(0, 2500),
+               title="lwr_sim: latency of every command, period of every state")
+    ax_lat.legend()
+    s = record["seconds"]
+    ax_jit.plot(s["t_s"], s["period_jitter_max_us"], label="max |period - 1 ms|")
+    ax_jit.plot(s["t_s"], s["latency_max_us"], label="max latency")
+    ax_jit.set(yscale="log", xlabel="run time [s]", ylabel="µs (per second)",
+               title="worst of each second")
+    ax_jit.legend()
+    fig.tight_layout()
+    fig.savefig(out / "loop.png", dpi=110)
+    plt.close(fig)
+
+
+def verdict(result: dict) -> dict[str, bool]:
+    """Which targets this run met."""
+    return {
+        "state_rate_hz": result["state_rate_hz"] >= TARGETS["state_rate_hz"],
+        "late_fraction": result["late_fraction"] <= TARGETS["late_fraction"],
+        "latency_p50": result["latency_us"]["p50"] <= TARGETS["latency_p50_us"],
+        "latency_p99": result["latency_us"]["p99"] <= TARGETS["latency_p99_us"],
+        "compute_p99": result["compute_us"]["p99"] <= TARGETS["compute_p99_us"],
+        "no_rss_growth": all(p["rss_growth_mb"] < 1.0 for p in result["processes"].values()),
+    }
+
+
+def main() -> None:
+    """Run the three loops, write loop.json and loop.png, print the figures."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=60.0, help="system run [s]")
+    parser.add_argument("--baseline-duration", type=float, default=20.0)
+    parser.add_argument("--inprocess-duration", type=float, default=10.0)
+    parser.add_argument("--out", type=Path, default=ROOT / "out" / "bench")
+    parser.add_argument("--no-rt", action="store_true", help="default scheduling, no pinning")
+    parser.add_argument("--record-all", action="store_true", help="recorder -a (every topic)")
+    parser.add_argument("--skip-references", action="store_true",
+                        help="only the system run (no inprocess, no baseline)")
+    args = parser.parse_args()
+    out: Path = args.out
+    (out / "logs").mkdir(parents=True, exist_ok=True)
+    rt = not args.no_rt and rt_permitted()
+    if not args.no_rt and not rt:
+        print("bench: SCHED_FIFO not permitted here; default scheduling")
+    result = run_system(out, args.duration, rt, args.record_all)
+    if not args.skip_references:
+        result["inprocess"] = run_inprocess(out, args.inprocess_duration, rt)
+        result["baseline"] = run_baseline(out, args.baseline_duration)
+    result["targets"] = TARGETS
+    result["met"] = verdict(result)
+    result["load_average"] = os.getloadavg()
+    (out / "loop.json").write_text(json.dumps(result, indent=2))
+    plot(out)
+    print(json.dumps({k: v for k, v in result.items() if k != "processes"}, indent=2))
+    print(f"bench: {out / 'loop.json'}, {out / 'loop.png'}")
+
+
+if __name__ == "__main__":
+    main()

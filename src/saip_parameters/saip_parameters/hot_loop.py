@@ -1,0 +1,130 @@
+"""The 1 kHz hot path of both nodes: one subscription taken directly, no executor in the way.
+
+Why (measured, docs/performance.md): an rclpy executor spends ~100-200 µs of Python per
+callback rebuilding its wait set, and a second thread that paces the cycle must win the GIL
+back from it. So the cycle thread takes its one per-cycle message itself, from a wait set that
+holds only that subscription (what ``rclpy.wait_for_message`` does, kept for the whole run),
+while services, parameters and setpoints stay on an ordinary executor in a background thread
+that is idle almost always. The subscription belongs to a callback group no executor runs.
+
+`tune_process` holds the process-wide settings of the hot path (GC, GIL switch interval).
+"""
+
+from __future__ import annotations
+
+import gc
+import sys
+import threading
+from contextlib import suppress
+from typing import Any
+
+from rclpy.callback_groups import CallbackGroup
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.signals import SignalHandlerGuardCondition
+
+# The GIL is handed to a waiting thread after this long (CPython's default: 5 ms, five cycles).
+SWITCH_INTERVAL_S = 0.0002
+# Young generations are collected between cycles, never inside one (see `GcPacer`).
+GC_YOUNG_EVERY_CYCLES = 1000
+GC_FULL_EVERY_CYCLES = 60_000
+
+
+class NotExecuted(CallbackGroup):
+    """A callback group no executor runs: its entities are served by the cycle thread."""
+
+    def can_execute(self, entity: object) -> bool:
+        """Never: the executor leaves the entity out of its wait set."""
+        return False
+
+    def beginning_execution(self, entity: object) -> bool:
+        """Never."""
+        return False
+
+    def ending_execution(self, entity: object) -> None:
+        """Nothing began."""
+
+
+def _unused(_msg: object) -> None:
+    """The callback rclpy requires; never called (the group is never executed)."""
+
+
+class HotSubscription:
+    """One subscription whose messages the cycle thread takes itself (wait set + take)."""
+
+    def __init__(self, node: Node, msg_type: type, topic: str, qos: QoSProfile) -> None:
+        self._msg_type = msg_type
+        self._sub = node.create_subscription(msg_type, topic, _unused, qos,
+                                             callback_group=NotExecuted())
+        self._handle = self._sub.handle
+        self._wait_set = _rclpy.WaitSet(1, 1, 0, 0, 0, 0, node.context.handle)
+        self._sigint = SignalHandlerGuardCondition(node.context)  # Ctrl-C wakes the wait
+
+    def take(self, timeout_s: float) -> Any | None:
+        """The oldest queued message, waiting up to timeout_s [s] for one; None if none came."""
+        msg_info = self._handle.take_message(self._msg_type, False)
+        if msg_info is None and timeout_s > 0.0:
+            ws = self._wait_set
+            ws.clear_entities()
+            ws.add_subscription(self._handle)
+            ws.add_guard_condition(self._sigint.handle)
+            ws.wait(round(timeout_s * 1e9))
+            msg_info = self._handle.take_message(self._msg_type, False)
+        return None if msg_info is None else msg_info[0]
+
+    def destroy(self) -> None:
+        """Release the guard condition (the node destroys the subscription)."""
+        self._sigint.destroy()
+
+
+class BackgroundExecutor:
+    """A SingleThreadedExecutor spinning one node in a daemon thread (services, parameters)."""
+
+    def __init__(self, node: Node) -> None:
+        self.executor = SingleThreadedExecutor(context=node.context)
+        self.executor.add_node(node)
+        self._thread = threading.Thread(target=self._spin, name=f"{node.get_name()}_executor",
+                                        daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        with suppress(ExternalShutdownException):
+            self.executor.spin()
+
+    def shutdown(self) -> None:
+        """Stop spinning and wait for the thread."""
+        self.executor.shutdown()
+        self._thread.join(timeout=5.0)
+
+
+class GcPacer:
+    """Automatic GC off; the cycle thread collects at its own pace, between cycles.
+
+    After start-up everything long-lived is frozen out of the collector's sight
+    (``gc.freeze``), so a pass costs a few µs to a few ms (full) and is never triggered
+    in the middle of a cycle by an allocation count; cyclic garbage still goes, within a minute.
+    """
+
+    def __init__(self) -> None:
+        gc.collect()
+        gc.freeze()
+        gc.disable()
+        self._count = 0
+
+    def cycle_done(self) -> None:
+        """Call once per cycle, where a few µs do not delay anything."""
+        self._count += 1
+        if self._count % GC_YOUNG_EVERY_CYCLES == 0:
+            gc.collect(2 if self._count % GC_FULL_EVERY_CYCLES == 0 else 1)
+
+    @staticmethod
+    def stop() -> None:
+        """Back to automatic collection."""
+        gc.enable()
+
+
+def tune_process() -> None:
+    """Hand the GIL over quickly when the idle executor thread wakes for a service call."""
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
