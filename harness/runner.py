@@ -98,6 +98,11 @@ def run_scenario(
         for topic in scenario.record:
             if topic != "/diagnostics":
                 recorder.wait_for_output(f"Subscribed to topic '{topic}'", timeout_s=60.0)
+        # The controller must be listening before the first cycle is stepped: a state it
+        # misses, or answers after lockstep_timeout, would make the run depend on start-up.
+        wait_until(lambda: any(info.node_name == "saip_controller" for info in
+                               client.node.get_subscriptions_info_by_topic("/joint_states")),
+                   "saip_controller subscribed to /joint_states", 60.0)
         joints = client.collect(JointState, "/joint_states")
         states = client.collect(SaipState, f"{CONTROLLER}/state")
         link = client.collect(LinkStatus, "/lwr_sim/link_status")
