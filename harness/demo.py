@@ -1,11 +1,14 @@
 """``make demo``: the main job. Runs config/demo.yaml through the real nodes over DDS.
 
-lwr_sim (real time by default) and saip_controller run as separate processes; the scenario
+lwr_sim and saip_controller run as separate processes; the scenario
 is driven through topics and parameter services only (reach, collide with the phantom, lower
 E_max live, return); the recorder writes the bag. From the bag come ``summary.json``, the
 plots and a picture of the collision, all in ``out/demo/``.
 
-Usage: ``python -m harness.demo [--clock realtime|lockstep] [--scenario FILE] [--out DIR]``.
+Usage: ``python -m harness.demo [--clock lockstep|realtime] [--scenario FILE] [--out DIR]``.
+
+The default is lockstep: on a 2-core machine the real-time 1 kHz loop over DDS does not yet
+hold the FRI link in command mode (docs/performance.md), and a braked arm shows nothing.
 """
 
 from __future__ import annotations
@@ -55,7 +58,7 @@ def report(result: RunResult, scenario: Scenario) -> dict[str, object]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--clock", choices=("realtime", "lockstep"), default="realtime")
+    parser.add_argument("--clock", choices=("lockstep", "realtime"), default="lockstep")
     parser.add_argument("--scenario", type=Path, default=ROOT / "config" / "demo.yaml")
     parser.add_argument("--out", type=Path, default=ROOT / "out" / "demo")
     args = parser.parse_args(argv)

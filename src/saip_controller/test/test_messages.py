@@ -1,0 +1,115 @@
+"""What the controller node refuses before anything reaches the math core, and why."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import Pose
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from saip_controller.messages import (
+    JointOrder,
+    RejectedInputError,
+    homogeneous_to_pose,
+    joint_reference,
+    joint_state_arrays,
+    pose_to_homogeneous,
+)
+
+NAMES = ("a", "b", "c")
+
+
+def state(names: list[str], position: list[float], velocity: list[float]) -> JointState:
+    return JointState(name=names, position=position, velocity=velocity)
+
+
+def test_joint_states_are_matched_by_name_not_position() -> None:
+    q, qd = joint_state_arrays(state(["c", "a", "b"], [3.0, 1.0, 2.0], [0.3, 0.1, 0.2]),
+                               JointOrder(NAMES))
+    np.testing.assert_array_equal(q, [1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(qd, [0.1, 0.2, 0.3])
+
+
+@pytest.mark.parametrize(
+    ("msg", "kind"),
+    [
+        (state(["a", "b", "c"], [0.0, 0.0], [0.0, 0.0, 0.0]), "state_malformed"),
+        (state(["a", "b", "x"], [0.0] * 3, [0.0] * 3), "state_names"),
+        (state(["a", "a", "b"], [0.0] * 3, [0.0] * 3), "state_names"),
+        (state(["a", "b"], [0.0] * 2, [0.0] * 2), "state_names"),
+        (state(["a", "b", "c"], [0.0, math.nan, 0.0], [0.0] * 3), "state_not_finite"),
+        (state(["a", "b", "c"], [0.0] * 3, [0.0, 0.0, math.inf]), "state_not_finite"),
+    ],
+)
+def test_bad_joint_states_are_refused_by_kind(msg: JointState, kind: str) -> None:
+    with pytest.raises(RejectedInputError) as info:
+        joint_state_arrays(msg, JointOrder(NAMES))
+    assert info.value.kind == kind
+
+
+def pose(xyz: tuple[float, float, float], xyzw: tuple[float, float, float, float]) -> Pose:
+    p = Pose()
+    p.position.x, p.position.y, p.position.z = xyz
+    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = xyzw
+    return p
+
+
+def test_a_pose_round_trips_through_the_homogeneous_matrix() -> None:
+    s = math.sqrt(0.5)
+    H = pose_to_homogeneous(pose((0.1, -0.2, 0.3), (0.0, s, 0.0, s)))
+    np.testing.assert_allclose(H[:3, :3] @ H[:3, :3].T, np.eye(3), atol=1e-12)
+    np.testing.assert_allclose(H[:3, 2], [1.0, 0.0, 0.0], atol=1e-12)  # z turned onto x
+    back = Pose()
+    homogeneous_to_pose(H, back)
+    np.testing.assert_allclose(pose_to_homogeneous(back), H, atol=1e-12)
+
+
+def test_a_nearly_unit_quaternion_is_normalised() -> None:
+    H = pose_to_homogeneous(pose((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0005)))
+    np.testing.assert_allclose(H[:3, :3], np.eye(3), atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("p", "kind"),
+    [
+        (pose((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0)), "setpoint_quaternion"),
+        (pose((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 2.0)), "setpoint_quaternion"),
+        (pose((math.nan, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)), "setpoint_not_finite"),
+        (pose((0.0, 0.0, 0.0), (math.inf, 0.0, 0.0, 1.0)), "setpoint_not_finite"),
+    ],
+)
+def test_bad_poses_are_refused_by_kind(p: Pose, kind: str) -> None:
+    with pytest.raises(RejectedInputError) as info:
+        pose_to_homogeneous(p)
+    assert info.value.kind == kind
+
+
+def trajectory(names: list[str], **point: list[float]) -> JointTrajectory:
+    return JointTrajectory(joint_names=names, points=[JointTrajectoryPoint(**point)])
+
+
+def test_a_joint_reference_is_reordered_and_missing_derivatives_are_zero() -> None:
+    ref = joint_reference(trajectory(["b", "c", "a"], positions=[2.0, 3.0, 1.0],
+                                     velocities=[0.2, 0.3, 0.1]), JointOrder(NAMES))
+    np.testing.assert_array_equal(ref.r, [1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(ref.rd, [0.1, 0.2, 0.3])
+    np.testing.assert_array_equal(ref.rdd, [0.0, 0.0, 0.0])
+
+
+@pytest.mark.parametrize(
+    ("msg", "kind"),
+    [
+        (JointTrajectory(joint_names=list(NAMES)), "setpoint_malformed"),
+        (trajectory(list(NAMES), positions=[0.0, 0.0]), "setpoint_malformed"),
+        (trajectory(list(NAMES), positions=[0.0] * 3, velocities=[0.0]), "setpoint_malformed"),
+        (trajectory(["a", "b", "z"], positions=[0.0] * 3), "setpoint_names"),
+        (trajectory(list(NAMES), positions=[0.0, math.nan, 0.0]), "setpoint_not_finite"),
+    ],
+)
+def test_bad_joint_references_are_refused_by_kind(msg: JointTrajectory, kind: str) -> None:
+    with pytest.raises(RejectedInputError) as info:
+        joint_reference(msg, JointOrder(NAMES))
+    assert info.value.kind == kind
