@@ -17,8 +17,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 try:
     import saip_controller.core  # noqa: F401
-except ImportError:  # not installed: the source tree (the core needs saip_parameters too)
-    sys.path[:0] = [str(ROOT / "src" / "saip_controller"), str(ROOT / "src" / "saip_parameters")]
+except ImportError:  # not installed: the source tree (the core needs saip_common too)
+    sys.path[:0] = [str(ROOT / "src" / "saip_controller"), str(ROOT / "src" / "saip_common")]
 
 from saip_controller.core import (  # noqa: E402
     JointReference,

@@ -19,7 +19,7 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>saip_msgs</exec_depend>
-  <exec_depend>saip_parameters</exec_depend>
+  <exec_depend>saip_common</exec_depend>
   <exec_depend>python3-mujoco</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -19,7 +19,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>saip_msgs</exec_depend>
-  <exec_depend>saip_parameters</exec_depend>
+  <exec_depend>saip_common</exec_depend>
   <!-- The robot description (the one URDF) lives in lwr_sim's share directory. -->
   <exec_depend>lwr_sim</exec_depend>
   <exec_depend>pinocchio</exec_depend>

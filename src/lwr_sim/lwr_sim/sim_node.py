@@ -47,11 +47,11 @@ from lwr_sim.loop_record import LoopRecord
 from lwr_sim.scene import Pose, Scene, SceneError, load_scene
 from lwr_sim.sim_parameters import SCHEMA, SimParameters
 from lwr_sim.world import StepResult, World, WorldError
+from saip_common import ParameterError
+from saip_common.hot_loop import BackgroundExecutor, GcPacer, HotSubscription, tune_process
+from saip_common.ros import ParameterBinding
 from saip_msgs.msg import ContactStatus, LinkStatus, TorqueCommand
 from saip_msgs.srv import ApplyPush, SetPhantomPose
-from saip_parameters import ParameterError
-from saip_parameters.hot_loop import BackgroundExecutor, GcPacer, HotSubscription, tune_process
-from saip_parameters.ros import ParameterBinding
 
 NODE_NAME = "lwr_sim"
 NS_PER_S = 1_000_000_000

@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from saip_parameters.schema import ParameterError, ParamSpec, ParamType, Schema, param
+from saip_common.schema import ParameterError, ParamSpec, ParamType, Schema, param
 
 N_JOINTS = 7
 

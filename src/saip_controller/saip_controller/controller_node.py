@@ -30,6 +30,9 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
+from saip_common import ParameterError
+from saip_common.hot_loop import BackgroundExecutor, GcPacer, HotSubscription, tune_process
+from saip_common.ros import ParameterBinding
 from saip_controller.core import (
     SCHEMA,
     RobotModel,
@@ -49,9 +52,6 @@ from saip_controller.messages import (
     pose_to_homogeneous,
 )
 from saip_msgs.msg import SaipState, TorqueCommand
-from saip_parameters import ParameterError
-from saip_parameters.hot_loop import BackgroundExecutor, GcPacer, HotSubscription, tune_process
-from saip_parameters.ros import ParameterBinding
 
 NODE_NAME = "saip_controller"
 BASE_FRAME = "lwr_base_link"

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]
-SCHEMA_PACKAGE_ROOT = PACKAGE_ROOT.parent / "saip_parameters"  # the core's one dependency
+SCHEMA_PACKAGE_ROOT = PACKAGE_ROOT.parent / "saip_common"  # the core's one dependency
 
 _PROBE = """
 import json, sys

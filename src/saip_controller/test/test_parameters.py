@@ -7,6 +7,7 @@ import math
 
 import pytest
 
+from saip_common import ParamType
 from saip_controller.core import (
     N_JOINTS,
     PARAMETER_SPECS,
@@ -18,7 +19,6 @@ from saip_controller.core import (
     markdown_table,
     parameter_spec,
 )
-from saip_parameters import ParamType
 
 REQUIRED = {
     "e_max", "p_max", "energy_limit_enabled", "power_limit_enabled", "stiffness_translational",

@@ -6,7 +6,7 @@ the node and the core refuse a value with one and the same reason.
 
 from __future__ import annotations
 
-from saip_parameters.schema import ParameterError
+from saip_common.schema import ParameterError
 
 __all__ = ["InputError", "ModelError", "ParameterError", "SaipError"]
 

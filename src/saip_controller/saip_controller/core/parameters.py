@@ -2,7 +2,7 @@
 
 Each field of `SaipParameters` carries its spec (type, default, unit, description, bounds or
 allowed values, length, read-only); `SCHEMA` derives from them the validation used here, the
-rclpy descriptors of the node (`saip_parameters.ros`) and the README table. Constructing a
+rclpy descriptors of the node (`saip_common.ros`) and the README table. Constructing a
 snapshot validates it (per field, then `_check_cross`), so an invalid one cannot exist;
 `apply_changes` is all-or-nothing.
 """
@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from saip_parameters.schema import ParameterError, ParamSpec, ParamType, Schema, param
+from saip_common.schema import ParameterError, ParamSpec, ParamType, Schema, param
 
 from .damping_compensation import GravityCompensation
 from .energy_tanks import TankMode

@@ -1,11 +1,12 @@
 <?xml version="1.0"?>
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
-  <name>saip_parameters</name>
+  <name>saip_common</name>
   <version>0.1.0</version>
-  <description>One parameter schema per node, declared once as a frozen dataclass: validation
-    (ROS-free), rclpy descriptors, declaration and set-callback, and README tables all come from
-    it (the idea of generate_parameter_library, in plain Python).</description>
+  <description>What both SAIP nodes share besides messages: one parameter schema per node,
+    declared once as a frozen dataclass (validation without ROS, rclpy descriptors and
+    set-callback, README tables), and the rclpy helpers of their 1 kHz loops (a subscription
+    taken from its own wait set, a background executor, GC pacing).</description>
   <maintainer email="saip-dev@example.org">SAIP developers</maintainer>
   <license>Apache-2.0</license>
 

@@ -13,7 +13,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from test_schema import SCHEMA, Example, Mode
 
-from saip_parameters.ros import ParameterBinding
+from saip_common.ros import ParameterBinding
 
 
 @pytest.fixture

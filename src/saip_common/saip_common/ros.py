@@ -24,7 +24,7 @@ from rcl_interfaces.msg import ParameterType as RosType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from saip_parameters.schema import ParameterError, ParamSpec, ParamType, Schema
+from saip_common.schema import ParameterError, ParamSpec, ParamType, Schema
 
 P = TypeVar("P")
 

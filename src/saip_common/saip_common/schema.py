@@ -3,7 +3,7 @@
 Each field is made with `param` (default, type, unit, description, bounds, read-only); a
 `Schema` over the dataclass derives the specs, validates whole snapshots (per field, then the
 schema's cross-parameter rule), applies changes all-or-nothing, and renders the README table.
-The rclpy binding (`saip_parameters.ros`) builds its descriptors from the same specs, so
+The rclpy binding (`saip_common.ros`) builds its descriptors from the same specs, so
 declaration, validation and documentation cannot drift apart. No ROS import here: the math
 cores validate their parameters with this module alone.
 """

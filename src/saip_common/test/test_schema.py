@@ -8,7 +8,7 @@ from enum import StrEnum
 
 import pytest
 
-from saip_parameters import ParameterError, ParamType, Schema, param
+from saip_common import ParameterError, ParamType, Schema, param
 
 
 class Mode(StrEnum):

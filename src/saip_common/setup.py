@@ -1,8 +1,8 @@
-"""ament_python package: parameter schemas declared once, bound to rclpy."""
+"""ament_python package: parameter schemas declared once, and the nodes' shared loop helpers."""
 
 from setuptools import find_packages, setup
 
-PACKAGE = "saip_parameters"
+PACKAGE = "saip_common"
 
 setup(
     name=PACKAGE,
@@ -16,6 +16,6 @@ setup(
     zip_safe=True,
     maintainer="SAIP developers",
     maintainer_email="saip-dev@example.org",
-    description="Parameter schemas declared once, bound to rclpy",
+    description="Parameter schemas declared once; shared rclpy loop helpers",
     license="Apache-2.0",
 )

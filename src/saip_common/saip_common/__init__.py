@@ -1,0 +1,6 @@
+"""What both nodes share: ``schema`` (parameters declared once, ROS-free), ``ros`` (a schema
+bound to an rclpy node), ``hot_loop`` (the 1 kHz loop's rclpy helpers)."""
+
+from saip_common.schema import ParameterError, ParamSpec, ParamType, Schema, param
+
+__all__ = ["ParamSpec", "ParamType", "ParameterError", "Schema", "param"]
