@@ -90,6 +90,9 @@ if TYPE_CHECKING:
 BAG_VERSION = 8
 """rosbag2 metadata version written by Jazzy (9 is Kilted's)."""
 SUBSCRIPTION_DEPTH = 1000
+# On stop, keep writing until nothing arrived for this long (what was in flight), at most:
+DRAIN_QUIET_S = 0.3
+DRAIN_MAX_S = 5.0
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 
 
@@ -378,11 +381,30 @@ def spin_recorder(writer: Writer, options: RecordOptions, stop: threading.Event)
         executor.add_node(node)
         while not stop.is_set():
             executor.spin_once(timeout_sec=0.1)
+        drain(executor, writer)
     finally:
         executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+def drain(executor: SingleThreadedExecutor, writer: Writer) -> None:
+    """Write what already arrived before closing: a stop must not drop the tail of a run.
+
+    Spins until no message came for DRAIN_QUIET_S (at most DRAIN_MAX_S, since a publisher
+    that keeps going would never fall quiet).
+    """
+    deadline = time.monotonic() + DRAIN_MAX_S
+    written = -1
+    while time.monotonic() < deadline:
+        total = sum(message_counts(writer).values())
+        if total == written:
+            return
+        written = total
+        quiet_until = time.monotonic() + DRAIN_QUIET_S
+        while time.monotonic() < quiet_until:
+            executor.spin_once(timeout_sec=0.01)
 
 
 def default_output() -> Path:

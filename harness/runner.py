@@ -117,6 +117,8 @@ def run_scenario(
         on_progress(f"[{scenario.name}] {clock_mode}: link in command mode, running "
                     f"{scenario.duration:g} s")
         event_cycles = driver.run(scenario, on_progress)
+        if driver.lockstep:  # nothing new while the recorder writes what is in flight
+            control.pause(True)
         recorder.send(signal.SIGINT)
         recorder.wait(timeout_s=60.0)
         for proc in (ctl, sim):
