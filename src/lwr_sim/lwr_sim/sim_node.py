@@ -31,10 +31,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, WrenchStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -47,8 +45,7 @@ from lwr_sim.loop_record import LoopRecord
 from lwr_sim.scene import Pose, Scene, SceneError, load_scene
 from lwr_sim.sim_parameters import SCHEMA, SimParameters
 from lwr_sim.world import StepResult, World, WorldError
-from saip_common import ParameterError
-from saip_common.hot_loop import BackgroundExecutor, GcPacer, HotSubscription, tune_process
+from saip_common.hot_loop import GcPacer, HotSubscription, run_cycle_node
 from saip_common.ros import ParameterBinding
 from saip_msgs.msg import ContactStatus, LinkStatus, TorqueCommand
 from saip_msgs.srv import ApplyPush, SetPhantomPose
@@ -395,35 +392,11 @@ def _pose_msg(stamp: Time, r: StepResult) -> PoseStamped:
     return msg
 
 
+def _finish(node: LwrSimNode) -> None:
+    node.stop()
+    node.write_record()
+
+
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``ros2 run lwr_sim lwr_sim``."""
-    rclpy.init(args=args)
-    tune_process()
-    node: LwrSimNode | None = None
-    background: BackgroundExecutor | None = None
-    failed = False
-    try:
-        node = LwrSimNode()
-        background = BackgroundExecutor(node)
-        node.run()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ParameterError as exc:  # an invalid start-up parameter: refuse to start, say why
-        rclpy.logging.get_logger(NODE_NAME).fatal(str(exc))
-        raise SystemExit(2) from None
-    except Exception as exc:  # a dead cycle must not leave a silent node behind
-        if rclpy.ok():  # not a shutdown (SIGINT/SIGTERM) that took the publishers away
-            rclpy.logging.get_logger(NODE_NAME).fatal(
-                f"simulation cycle failed: {exc!r}; shutting down")
-            failed = True
-    finally:
-        if node is not None:
-            node.stop()
-            node.write_record()
-        if background is not None:
-            background.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    if failed:
-        raise SystemExit(1)
+    run_cycle_node(LwrSimNode, NODE_NAME, args, before_destroy=_finish)

@@ -7,7 +7,8 @@ holds only that subscription (what ``rclpy.wait_for_message`` does, kept for the
 while services, parameters and setpoints stay on an ordinary executor in a background thread
 that is idle almost always. The subscription belongs to a callback group no executor runs.
 
-`tune_process` holds the process-wide settings of the hot path (GC, GIL switch interval).
+`tune_process` holds the process-wide settings of the hot path (GC, GIL switch interval);
+`run_cycle_node` is the entry point of both nodes.
 """
 
 from __future__ import annotations
@@ -15,15 +16,20 @@ from __future__ import annotations
 import gc
 import sys
 import threading
+import traceback
+from collections.abc import Callable
 from contextlib import suppress
-from typing import Any
+from typing import Any, Protocol, TypeVar
 
+import rclpy
 from rclpy.callback_groups import CallbackGroup
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerGuardCondition
+
+from saip_common.schema import ParameterError
 
 # The GIL is handed to a waiting thread after this long (CPython's default: 5 ms, five cycles).
 SWITCH_INTERVAL_S = 0.0002
@@ -128,3 +134,54 @@ class GcPacer:
 def tune_process() -> None:
     """Hand the GIL over quickly when the idle executor thread wakes for a service call."""
     sys.setswitchinterval(SWITCH_INTERVAL_S)
+
+
+class CycleNode(Protocol):
+    """A node whose 1 kHz cycle runs in the main thread until shutdown."""
+
+    def run(self) -> None: ...
+
+    def destroy_node(self) -> None: ...
+
+
+N = TypeVar("N", bound=CycleNode)
+
+
+def run_cycle_node(
+    make_node: Callable[[], N], name: str, args: list[str] | None = None,
+    before_destroy: Callable[[N], None] | None = None,
+) -> None:
+    """The entry point both nodes share (what ``ros2 run`` starts).
+
+    The cycle runs in the main thread and services on a `BackgroundExecutor`; SIGINT/SIGTERM
+    stop it cleanly. An invalid start-up parameter exits 2 with its reason; a cycle that
+    fails for any other reason exits 1 with its traceback, never leaving a silent node.
+    """
+    rclpy.init(args=args)
+    tune_process()
+    node: N | None = None
+    background: BackgroundExecutor | None = None
+    code = 0
+    try:
+        node = make_node()
+        background = BackgroundExecutor(node)  # type: ignore[arg-type]
+        node.run()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ParameterError as exc:
+        rclpy.logging.get_logger(name).fatal(str(exc))
+        code = 2
+    except Exception:
+        if rclpy.ok():  # not a shutdown (SIGINT/SIGTERM) that took the publishers away
+            rclpy.logging.get_logger(name).fatal(f"cycle failed:\n{traceback.format_exc()}")
+            code = 1
+    finally:
+        if node is not None and before_destroy is not None:
+            before_destroy(node)
+        if background is not None:
+            background.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    if code:
+        raise SystemExit(code)

@@ -20,18 +20,15 @@ from array import array
 from pathlib import Path
 
 import numpy as np
-import rclpy
 from ament_index_python.packages import get_package_share_directory
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from saip_common import ParameterError
-from saip_common.hot_loop import BackgroundExecutor, GcPacer, HotSubscription, tune_process
+from saip_common.hot_loop import GcPacer, HotSubscription, run_cycle_node
 from saip_common.ros import ParameterBinding
 from saip_controller.core import (
     SCHEMA,
@@ -227,26 +224,4 @@ class SaipControllerNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``ros2 run saip_controller saip_controller``."""
-    rclpy.init(args=args)
-    tune_process()
-    node: SaipControllerNode | None = None
-    background: BackgroundExecutor | None = None
-    try:
-        node = SaipControllerNode()
-        background = BackgroundExecutor(node)
-        node.run()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ParameterError as exc:  # an invalid start-up parameter: refuse to start, say why
-        rclpy.logging.get_logger(NODE_NAME).fatal(str(exc))
-        raise SystemExit(2) from None
-    except Exception:
-        if rclpy.ok():
-            raise
-        # SIGINT/SIGTERM shut the context down mid-cycle: a publish failed, a clean stop.
-    finally:
-        if background is not None:
-            background.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_cycle_node(SaipControllerNode, NODE_NAME, args)
