@@ -22,8 +22,9 @@ from rosbags.highlevel import AnyReader
 from rosproc import REPO_ROOT, ProcessGroup, isolate_this_process
 from sensor_msgs.msg import JointState
 
+from harness.processes import wait_until
 from harness.system import Collector, SystemClient, sleep_sim
-from saip_msgs.msg import SaipState
+from saip_msgs.msg import LinkStatus, SaipState, TorqueCommand
 
 INSTALL = REPO_ROOT / "install"
 CONTROLLER = "/saip_controller"
@@ -191,3 +192,31 @@ def test_realtime_loop_answers_pauses_steps_and_writes_its_record(tmp_path: Path
     data = json.loads(record.read_text())  # from the first answered cycle on
     assert data["cycles"] > 0 and data["answered"] > 0
     assert data["period"]["n"] > 0
+
+
+def test_a_killed_controller_is_braked_by_the_watchdog_within_its_cycles(tmp_path: Path) -> None:
+    """FRI semantics end to end: after max_consecutive_misses unanswered cycles, MONITOR
+    mode and brakes (lockstep with a short timeout, so the count is exact)."""
+    isolate_this_process()
+    misses = 10
+    with ProcessGroup(tmp_path) as procs, SystemClient() as client:
+        procs.start("lwr_sim", [executable("lwr_sim"), "--ros-args", "-p", "clock_mode:=lockstep",
+                                "-p", "lockstep_timeout:=0.02", "-p", "status_decimation:=1",
+                                "-p", f"max_consecutive_misses:={misses}"])
+        controller = procs.start("saip_controller", [executable("saip_controller")])
+        link = client.collect(LinkStatus, "/lwr_sim/link_status")
+        commands = client.collect(TorqueCommand, "/torque_command")
+        client.wait_for_messages(commands, 1, timeout_s=60.0)
+        wait_until(lambda: any(s.mode == LinkStatus.MODE_COMMAND for s in link.snapshot()),
+                   "command mode", 60.0)
+        controller.kill()
+        wait_until(lambda: link.snapshot()[-1].mode == LinkStatus.MODE_MONITOR,
+                   "the watchdog", 60.0)
+        settled(commands)
+        last_answered = max(stamp_ns(c) for c in commands.snapshot()) // 1_000_000
+        stop = next(s for s in link.snapshot()
+                    if s.mode == LinkStatus.MODE_MONITOR and stamp_ns(s) // 1_000_000
+                    > last_answered)
+    assert stop.reason == "command_timeout" and stop.braking
+    assert stop.consecutive_misses == misses
+    assert stamp_ns(stop) // 1_000_000 - last_answered <= misses + 1
