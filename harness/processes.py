@@ -31,9 +31,10 @@ class WaitTimeoutError(TimeoutError):
 
 
 def wait_until(
-    condition: Callable[[], T], what: str, timeout_s: float = DEFAULT_TIMEOUT_S
+    condition: Callable[[], T], what: str, timeout_s: float = DEFAULT_TIMEOUT_S,
+    poll_s: float = 0.05,
 ) -> T:
-    """Poll condition until it returns something truthy, and return that."""
+    """Poll condition every poll_s until it returns something truthy, and return that."""
     deadline = time.monotonic() + timeout_s
     while True:
         result = condition()
@@ -42,7 +43,7 @@ def wait_until(
         if time.monotonic() > deadline:
             msg = f'timed out after {timeout_s} s waiting for {what}'
             raise WaitTimeoutError(msg)
-        time.sleep(0.05)
+        time.sleep(poll_s)
 
 
 class RosProcess:

@@ -24,7 +24,6 @@ from pathlib import Path
 
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
-from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from harness.processes import ProcessGroup, WaitTimeoutError, wait_until
@@ -129,30 +128,18 @@ def run_scenario(
 
 
 class _SimControl:
-    """lwr_sim's pause and step services on persistent clients, answers polled at POLL_S
-    (a stepped approach costs one call per cycle)."""
+    """lwr_sim's pause and step services, remembering whether the simulation is paused."""
 
     def __init__(self, client: SystemClient) -> None:
-        self._pause = client.node.create_client(SetBool, "/lwr_sim/pause")
-        self._step = client.node.create_client(Trigger, "/lwr_sim/step")
+        self._client = client
         self.paused = False
 
     def pause(self, paused: bool) -> None:
-        self._call(self._pause, SetBool.Request(data=paused))
+        self._client.sim("pause", paused)
         self.paused = paused
 
     def step(self) -> None:
-        self._call(self._step, Trigger.Request())
-
-    @staticmethod
-    def _call(client: object, request: object) -> None:
-        if not client.wait_for_service(timeout_sec=60.0):  # type: ignore[attr-defined]
-            raise HarnessCallError(f"service {client.srv_name} not available")  # type: ignore[attr-defined]
-        future = client.call_async(request)  # type: ignore[attr-defined]
-        _poll(future.done, f"{client.srv_name}", 60.0)  # type: ignore[attr-defined]
-        response = future.result()
-        if not response.success:
-            raise HarnessCallError(response.message)
+        self._client.sim("step")
 
 
 class _Driver:
@@ -171,7 +158,7 @@ class _Driver:
         """One cycle of the paused simulator; returns once its state is in."""
         count = len(self.joints)
         self.control.step()
-        _poll(lambda: len(self.joints) > count, "one stepped cycle", 60.0)
+        wait_until(lambda: len(self.joints) > count, "one stepped cycle", 60.0, POLL_S)
 
     def now_ns(self) -> int:
         last = self.joints.snapshot()[-1:]
@@ -206,8 +193,8 @@ class _Driver:
         if self.now_ns() < lead_ns or not (exact and self.lockstep):
             if self.control.paused:
                 self.control.pause(False)
-            _poll(lambda: self.now_ns() >= lead_ns, f"simulated time {target_ns / NS:g} s",
-                  timeout)
+            wait_until(lambda: self.now_ns() >= lead_ns, f"simulated time {target_ns / NS:g} s",
+                       timeout, POLL_S)
         if not (exact and self.lockstep):
             return self.now_ns() // period_ns
         if not self.control.paused:
@@ -222,8 +209,9 @@ class _Driver:
         # cycle early, and a pose event keeps this cycle's orientation. The harness' collector
         # can miss one sample under load; then the newest state received stands in.
         try:
-            _poll(lambda: any(stamp_ns(m) >= target_ns for m in self.states.snapshot()[-20:]),
-                  "the controller's state", ANSWER_WAIT_S)
+            wait_until(lambda: any(stamp_ns(m) >= target_ns
+                                   for m in self.states.snapshot()[-20:]),
+                       "the controller's state", ANSWER_WAIT_S, POLL_S)
         except WaitTimeoutError:
             print(f"runner: no ~/state of the cycle before the event at {target_ns / NS:g} s "
                   "received; using the newest", file=sys.stderr)
@@ -262,15 +250,6 @@ class _Driver:
                                            velocities=[float(v) for v in velocities],
                                            accelerations=[float(v) for v in accelerations])]
         self.client.publish(JointTrajectory, f"{CONTROLLER}/target_joints", msg)
-
-
-def _poll(condition: Callable[[], bool], what: str, timeout_s: float) -> None:
-    """`wait_until` at POLL_S: a lockstep simulation advances several cycles per ms."""
-    deadline = time.monotonic() + timeout_s
-    while not condition():
-        if time.monotonic() > deadline:
-            raise WaitTimeoutError(f"timed out after {timeout_s} s waiting for {what}")
-        time.sleep(POLL_S)
 
 
 def _current_quat(states: Collector, tool: Collector) -> tuple[float, float, float, float]:

@@ -16,6 +16,7 @@ import rclpy
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.client import Client
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -31,6 +32,8 @@ from saip_msgs.srv import ApplyPush, SetPhantomPose
 
 BASE_FRAME = "lwr_base_link"
 COLLECT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+# Service answers are polled this often: a stepped lockstep run makes one call per cycle.
+SERVICE_POLL_S = 0.001
 
 
 class HarnessCallError(RuntimeError):
@@ -72,6 +75,7 @@ class SystemClient:
         self._thread.start()
         self._publishers: dict[str, Any] = {}
         self._param_clients: dict[str, AsyncParameterClient] = {}
+        self._clients: dict[tuple[type, str], Client] = {}
 
     def _spin(self) -> None:
         while not self._stop.is_set():
@@ -156,14 +160,15 @@ class SystemClient:
 
     def call(self, srv_type: type, service: str, request: Any,
              timeout_s: float = DEFAULT_TIMEOUT_S) -> Any:
-        """Call a service and wait for its response."""
-        client = self.node.create_client(srv_type, service)
-        try:
+        """Call a service and wait for its response (one client per service, kept)."""
+        client = self._clients.get((srv_type, service))
+        if client is None:
+            client = self.node.create_client(srv_type, service)
             if not client.wait_for_service(timeout_sec=timeout_s):
+                self.node.destroy_client(client)
                 raise HarnessCallError(f"service {service} not available")
-            return self._wait(client.call_async(request), service, timeout_s)
-        finally:
-            self.node.destroy_client(client)
+            self._clients[(srv_type, service)] = client
+        return self._wait(client.call_async(request), service, timeout_s)
 
     def sim(self, service: str, data: bool | None = None) -> Any:
         """Call one of lwr_sim's Trigger/SetBool services (reset, step; pause with data)."""
@@ -194,7 +199,7 @@ class SystemClient:
 
     def _wait(self, future: Future, what: str, timeout_s: float = DEFAULT_TIMEOUT_S) -> Any:
         try:
-            wait_until(future.done, what, timeout_s)
+            wait_until(future.done, what, timeout_s, poll_s=SERVICE_POLL_S)
         except WaitTimeoutError:
             future.cancel()
             raise

@@ -29,7 +29,7 @@ def ros2(*args: str) -> tuple[int, str]:
     ("package", "node", "name", "start", "new", "bad", "reason"),
     [
         ("saip_controller", "saip_controller", "e_max", "2.5", "1.5", "-1.0", "must be > 0"),
-        ("lwr_sim", "lwr_sim", "lockstep_timeout", "0.5", "0.25", "100.0", ""),
+        ("lwr_sim", "lwr_sim", "lockstep_timeout", "0.5", "0.25", "100.0", "range"),
     ],
 )
 def test_parameter_from_command_line_then_get_and_set(

@@ -7,36 +7,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from lwr_sim.description import JOINT_NAMES
+from lwr_sim.description import urdf_path as description_urdf_path
 from saip_controller.core import RobotModel
-
-JOINT_NAMES = (
-    "lwr_a1_joint",
-    "lwr_a2_joint",
-    "lwr_e1_joint",
-    "lwr_a3_joint",
-    "lwr_a4_joint",
-    "lwr_a5_joint",
-    "lwr_a6_joint",
-)
-
-
-def find_urdf() -> Path:
-    """The LWR 4+ URDF: lwr_sim's installed share directory, else the source tree."""
-    try:
-        from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415
-
-        path = Path(get_package_share_directory("lwr_sim")) / "urdf" / "lwr4plus.urdf"
-        if path.is_file():
-            return path
-    except (ImportError, LookupError, OSError):  # not installed, or no ament environment
-        pass
-    return Path(__file__).resolve().parents[2] / "lwr_sim" / "urdf" / "lwr4plus.urdf"
 
 
 @pytest.fixture(scope="session")
 def urdf_path() -> Path:
-    """Path of the robot description."""
-    return find_urdf()
+    """Path of the robot description (the one URDF, installed or in the source tree)."""
+    return description_urdf_path()
 
 
 @pytest.fixture(scope="session")
