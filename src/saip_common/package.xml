@@ -6,14 +6,19 @@
   <description>What both SAIP nodes share besides messages: one parameter schema per node,
     declared once as a frozen dataclass (validation without ROS, rclpy descriptors and
     set-callback, README tables), and the rclpy helpers of their 1 kHz loops (a subscription
-    taken from its own wait set, a background executor, GC pacing).</description>
+    taken from its own wait set, a background executor, GC pacing), and a CDR codec of the
+    per-cycle messages for raw take/publish.</description>
   <maintainer email="saip-dev@example.org">SAIP developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
+  <test_depend>sensor_msgs</test_depend>
+  <test_depend>saip_msgs</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -1,0 +1,336 @@
+"""Hand-written CDR for the two per-cycle messages: sensor_msgs/JointState, saip_msgs/TorqueCommand.
+
+Why: at 1 kHz rclpy's own path costs more than the codec does. Taking a message as a Python
+object (``take_message(type, False)``) or publishing one converts every field between Python
+and C, and the node then converts the lists again to numpy. With raw take/publish
+(``subscription.handle.take_message(type, True)`` returns the serialized ``bytes``;
+``Publisher.publish(bytes)`` sends pre-serialized bytes) this module does the (de)serializing:
+the encoder writes only the stamp and the doubles into a buffer whose constant part (header,
+frame id, joint names, counts) is built once; the decoder compares the joint names as one
+masked integer and views the doubles in place. Figures: ``python -m harness.bench_cdr``
+(docs in that module; a 7-joint JointState is encoded in ~2 µs instead of ~12 µs).
+
+Format: XCDR1 (plain CDR) as rmw_fastrtps writes it: a 4-byte encapsulation header
+``00 01 00 00`` (CDR little-endian, options ignored on reading), then the fields with each
+primitive aligned to its size counted from the byte after the header; a string is a uint32
+length including the NUL, its UTF-8 bytes and the NUL; a sequence is a uint32 count and its
+elements (an empty sequence of doubles has no alignment gap). Padding bytes are written as
+zero and never read (Fast CDR leaves them uninitialised).
+
+What the decoder accepts, and why:
+
+* trailing bytes after the last field, however many: ``rclpy.serialization.serialize_message``
+  returns Fast DDS's size estimate, 8-16 bytes longer than the data, and Fast CDR ignores them;
+* little-endian only: big-endian (``00 00``) is refused by name, as every other encapsulation
+  (parameter lists, XCDR2). rmw_fastrtps writes the host's order, little-endian on every
+  platform ROS 2 Jazzy supports;
+* strings as the standard has them: a length of at least 1 whose last byte is the NUL, valid
+  UTF-8. (Fast CDR also reads a length 0 or a missing NUL; no writer we talk to sends them.)
+
+Anything else raises `CdrError` naming what is wrong and where; never another exception.
+Counting refused messages is the caller's job. The decoded arrays are read-only views into
+the bytes (unaligned in memory, fine for numpy); copy them to keep them past the bytes' life.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+# Encapsulation identifiers (DDS-XTypes 7.6.3.1.2): the first two bytes of every payload.
+CDR_LE = b"\x00\x01"
+CDR_BE = b"\x00\x00"
+HEADER = CDR_LE + b"\x00\x00"  # what the encoder writes: CDR_LE, options 0
+ORIGIN = len(HEADER)  # alignment is counted from here
+
+_HEAD = struct.Struct("<iII")  # stamp.sec, stamp.nanosec, frame_id length
+_STAMP = struct.Struct("<iI")
+_U32 = struct.Struct("<I")
+_F64 = np.dtype("<f8")
+# The smallest string (uint32 length 1, the NUL), padded to the 4-byte alignment of the next.
+_MIN_STRING_BYTES = 8
+
+FloatArray = npt.NDArray[np.float64]
+
+
+class CdrError(ValueError):
+    """Bytes that are not a well-formed message of the expected type; the text says why."""
+
+
+class JointStateView(NamedTuple):
+    """A decoded sensor_msgs/JointState; the arrays are read-only views into its bytes."""
+
+    sec: int
+    nanosec: int
+    frame_id: str
+    name: tuple[str, ...]
+    position: FloatArray
+    velocity: FloatArray
+    effort: FloatArray
+
+
+class TorqueCommandView(NamedTuple):
+    """A decoded saip_msgs/TorqueCommand; effort is a read-only view into its bytes."""
+
+    sec: int
+    nanosec: int
+    frame_id: str
+    name: tuple[str, ...]
+    effort: FloatArray
+
+
+def _pad(offset: int, size: int) -> int:
+    """Bytes to skip at absolute offset so that a primitive of size bytes is aligned."""
+    return -(offset - ORIGIN) % size
+
+
+def _string(text: str) -> bytes:
+    """A CDR string (length with the NUL, UTF-8, NUL), without the padding after it."""
+    data = text.encode()
+    return _U32.pack(len(data) + 1) + data + b"\x00"
+
+
+def _names_section(names: Sequence[str]) -> tuple[bytes, int]:
+    """string[] at a 4-aligned offset, padded to 4 at its end (a uint32 count always follows);
+    and a mask with 0x00 at each padding byte, 0xFF elsewhere, as a little-endian integer."""
+    data, mask = bytearray(_U32.pack(len(names))), bytearray(b"\xff" * 4)
+    for name in names:
+        item = _string(name)
+        gap = -len(item) % 4
+        data += item + bytes(gap)
+        mask += b"\xff" * len(item) + bytes(gap)
+    return bytes(data), int.from_bytes(mask, "little")
+
+
+def _prefix(frame_id: str, names: Sequence[str]) -> bytes:
+    """Header, a zero stamp, frame_id and the names: everything before the first sequence."""
+    head = HEADER + bytes(8) + _string(frame_id)
+    return head + bytes(_pad(len(head), 4)) + _names_section(names)[0]
+
+
+def _read_string(buf: bytes, offset: int, what: str) -> tuple[str, int]:
+    """The string at a 4-aligned offset and the offset after it (padding not skipped)."""
+    if offset + 4 > len(buf):
+        raise CdrError(f"{what}: its length runs past the end ({len(buf)} bytes)")
+    (length,) = _U32.unpack_from(buf, offset)
+    end = offset + 4 + length
+    if length == 0:
+        raise CdrError(f"{what}: length 0 (a CDR string holds at least its NUL)")
+    if end > len(buf):
+        raise CdrError(f"{what}: length {length} at byte {offset} runs past the end "
+                       f"({len(buf)} bytes)")
+    if buf[end - 1] != 0:
+        raise CdrError(f"{what}: no NUL at its end (byte {end - 1})")
+    try:
+        return buf[offset + 4:end - 1].decode(), end
+    except UnicodeDecodeError as exc:
+        raise CdrError(f"{what}: not UTF-8 ({exc.reason} at byte {offset + 4 + exc.start})"
+                       ) from None
+
+
+def _read_doubles(buf: bytes, offset: int, what: str) -> tuple[FloatArray, int]:
+    """The float64[] at a 4-aligned offset (a view) and the offset after it."""
+    if offset + 4 > len(buf):
+        raise CdrError(f"{what}: its count runs past the end ({len(buf)} bytes)")
+    (count,) = _U32.unpack_from(buf, offset)
+    offset += 4
+    if count:
+        offset += _pad(offset, 8)
+    if count > (len(buf) - offset) // 8:
+        raise CdrError(f"{what}: {count} doubles at byte {offset} run past the end "
+                       f"({len(buf)} bytes)")
+    return np.frombuffer(buf, _F64, count, offset), offset + 8 * count
+
+
+def _check_header(buf: bytes) -> None:
+    """Refuse what is too short for the stamp and frame_id length, or not CDR_LE."""
+    if len(buf) < ORIGIN + _HEAD.size:
+        raise CdrError(f"too short: {len(buf)} bytes, the header and stamp take "
+                       f"{ORIGIN + _HEAD.size}")
+    kind = buf[:2]
+    if kind == CDR_BE:
+        raise CdrError("big-endian CDR (encapsulation 00 00) is not supported")
+    if kind != CDR_LE:
+        raise CdrError(f"encapsulation {kind.hex(' ')} is not CDR little-endian (00 01)")
+
+
+def _read_arrays(buf: bytes, offset: int, arrays: int) -> list[FloatArray]:
+    """`arrays` float64[] from a 4-aligned offset on."""
+    values = []
+    for i in range(arrays):
+        array, offset = _read_doubles(buf, offset, f"float64[] #{i + 1}")
+        values.append(array)
+    return values
+
+
+def _decode(buf: bytes, arrays: int) -> tuple[int, int, str, tuple[str, ...], list[FloatArray]]:
+    """stamp, frame_id, string[] name, then `arrays` float64[]: the general path."""
+    _check_header(buf)
+    sec, nanosec = _STAMP.unpack_from(buf, ORIGIN)
+    frame_id, offset = _read_string(buf, ORIGIN + 8, "frame_id")
+    offset += _pad(offset, 4)
+    if offset + 4 > len(buf):
+        raise CdrError(f"name: its count runs past the end ({len(buf)} bytes)")
+    (count,) = _U32.unpack_from(buf, offset)
+    offset += 4
+    if count > (len(buf) - offset) // _MIN_STRING_BYTES:
+        raise CdrError(f"name: {count} strings cannot fit in the {len(buf) - offset} bytes left")
+    names = []
+    for i in range(count):
+        name, offset = _read_string(buf, offset, f"name[{i}]")
+        names.append(name)
+        offset += _pad(offset, 4)
+    return sec, nanosec, frame_id, tuple(names), _read_arrays(buf, offset, arrays)
+
+
+def _arrays_layout(n: int, arrays: int, first_gap: int) -> tuple[struct.Struct, list[int]]:
+    """`arrays` float64[] of n values each, the first count followed by first_gap padding
+    bytes: a Struct reading the counts (its size that of the whole), the arrays' offsets."""
+    fmt, offsets, at = "<", [], 0
+    for i in range(arrays):
+        fmt, at = fmt + "I", at + 4
+        if n:
+            gap = first_gap if i == 0 else 4  # an array of doubles ends 8-aligned
+            fmt, at = fmt + f"{gap}x{8 * n}x", at + gap
+        offsets.append(at)
+        at += 8 * n
+    return struct.Struct(fmt), offsets
+
+
+class _Decoder:
+    """The general path, with a fast one for messages naming the expected joints in order
+    (one masked comparison) with one value per joint in every array (one unpack of counts)."""
+
+    def __init__(self, expected_names: Sequence[str], arrays: int) -> None:
+        self.expected_names = tuple(expected_names)
+        self._arrays = arrays
+        section, mask = _names_section(self.expected_names)
+        self._section_len = len(section)
+        self._mask = mask
+        self._section = int.from_bytes(section, "little")
+        n = len(self.expected_names)
+        self._counts = (n,) * arrays
+        # The arrays start 4-aligned: 0 (a gap after the first count) or 4 past 8-aligned.
+        self._layouts = [_arrays_layout(n, arrays, gap) for gap in (4, 0)]
+
+    def _fields(self, buf: bytes) -> tuple[int, int, str, tuple[str, ...], list[FloatArray]]:
+        """As `_decode`, skipping the per-name parsing when the names are the expected ones."""
+        if len(buf) < ORIGIN + _HEAD.size or buf[:2] != CDR_LE:
+            return _decode(buf, self._arrays)
+        sec, nanosec, length = _HEAD.unpack_from(buf, ORIGIN)
+        end = ORIGIN + _HEAD.size + length  # of frame_id
+        start = end + _pad(end, 4)  # of the names
+        after = start + self._section_len
+        if (length == 0 or after > len(buf) or buf[end - 1] != 0
+                or int.from_bytes(buf[start:after], "little") & self._mask != self._section):
+            return _decode(buf, self._arrays)
+        try:
+            frame_id = buf[ORIGIN + _HEAD.size:end - 1].decode()
+        except UnicodeDecodeError:
+            return _decode(buf, self._arrays)  # which says where
+        counts, offsets = self._layouts[(after - ORIGIN) % 8 // 4]
+        if after + counts.size <= len(buf) and counts.unpack_from(buf, after) == self._counts:
+            n = len(self.expected_names)
+            values = [np.frombuffer(buf, _F64, n, after + at) for at in offsets]
+        else:
+            values = _read_arrays(buf, after, self._arrays)
+        return sec, nanosec, frame_id, self.expected_names, values
+
+
+class JointStateDecoder(_Decoder):
+    """Decodes sensor_msgs/JointState bytes; fast when the names are `expected_names`."""
+
+    def __init__(self, expected_names: Sequence[str]) -> None:
+        super().__init__(expected_names, 3)
+
+    def decode(self, buf: bytes) -> JointStateView:
+        """The message in buf; `CdrError` if it is not a well-formed JointState."""
+        sec, nanosec, frame_id, name, (position, velocity, effort) = self._fields(buf)
+        return JointStateView(sec=sec, nanosec=nanosec, frame_id=frame_id, name=name,
+                              position=position, velocity=velocity, effort=effort)
+
+
+class TorqueCommandDecoder(_Decoder):
+    """Decodes saip_msgs/TorqueCommand bytes; fast when the names are `expected_names`."""
+
+    def __init__(self, expected_names: Sequence[str]) -> None:
+        super().__init__(expected_names, 1)
+
+    def decode(self, buf: bytes) -> TorqueCommandView:
+        """The message in buf; `CdrError` if it is not a well-formed TorqueCommand."""
+        sec, nanosec, frame_id, name, (effort,) = self._fields(buf)
+        return TorqueCommandView(sec=sec, nanosec=nanosec, frame_id=frame_id, name=name,
+                                 effort=effort)
+
+
+def decode_joint_state(buf: bytes) -> JointStateView:
+    """Any sensor_msgs/JointState (the general path; `CdrError` if malformed)."""
+    sec, nanosec, frame_id, name, (position, velocity, effort) = _decode(buf, 3)
+    return JointStateView(sec=sec, nanosec=nanosec, frame_id=frame_id, name=name,
+                          position=position, velocity=velocity, effort=effort)
+
+
+def decode_torque_command(buf: bytes) -> TorqueCommandView:
+    """Any saip_msgs/TorqueCommand (the general path; `CdrError` if malformed)."""
+    sec, nanosec, frame_id, name, (effort,) = _decode(buf, 1)
+    return TorqueCommandView(sec=sec, nanosec=nanosec, frame_id=frame_id, name=name,
+                             effort=effort)
+
+
+class _Encoder:
+    """A message buffer whose constant part is written once; per call the stamp and doubles."""
+
+    def __init__(self, names: Sequence[str], frame_id: str, arrays: int) -> None:
+        self.names = tuple(names)
+        n = len(self.names)
+        buf = bytearray(_prefix(frame_id, self.names))
+        offsets = []
+        for _ in range(arrays):
+            buf += _U32.pack(n)
+            if n:
+                buf += bytes(_pad(len(buf), 8))
+                offsets.append(len(buf))
+                buf += bytes(8 * n)
+        self._buf = buf
+        # Empty arrays need no view (and no alignment); writing zero values is then a no-op.
+        self._views = [np.frombuffer(buf, _F64, n, at) for at in offsets] or [
+            np.empty(0) for _ in range(arrays)]
+
+    def _write(self, sec: int, nanosec: int, arrays: Sequence[npt.ArrayLike]) -> bytes:
+        try:
+            _STAMP.pack_into(self._buf, ORIGIN, sec, nanosec)
+        except struct.error as exc:
+            raise ValueError(f"stamp ({sec}, {nanosec}) is not (int32, uint32): {exc}") from None
+        n = len(self.names)
+        for view, values in zip(self._views, arrays, strict=True):
+            if len(values) != n:  # numpy would broadcast a single value to every joint
+                raise ValueError(f"{len(values)} values for {n} joints")
+            view[:] = values
+        return bytes(self._buf)
+
+
+class JointStateEncoder(_Encoder):
+    """sensor_msgs/JointState bytes for fixed joint names and frame_id, ready for publish()."""
+
+    def __init__(self, names: Sequence[str], frame_id: str = "") -> None:
+        super().__init__(names, frame_id, 3)
+
+    def encode(self, sec: int, nanosec: int, position: npt.ArrayLike, velocity: npt.ArrayLike,
+               effort: npt.ArrayLike) -> bytes:
+        """The message stamped (sec, nanosec) with one value per joint in each array."""
+        return self._write(sec, nanosec, (position, velocity, effort))
+
+
+class TorqueCommandEncoder(_Encoder):
+    """saip_msgs/TorqueCommand bytes for fixed joint names and frame_id, ready for publish()."""
+
+    def __init__(self, names: Sequence[str], frame_id: str = "") -> None:
+        super().__init__(names, frame_id, 1)
+
+    def encode(self, sec: int, nanosec: int, effort: npt.ArrayLike) -> bytes:
+        """The command stamped (sec, nanosec) with one effort per joint."""
+        return self._write(sec, nanosec, (effort,))
