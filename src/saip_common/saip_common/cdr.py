@@ -1,14 +1,16 @@
 """Hand-written CDR for the two per-cycle messages: sensor_msgs/JointState, saip_msgs/TorqueCommand.
 
-Why: at 1 kHz rclpy's own path costs more than the codec does. Taking a message as a Python
-object (``take_message(type, False)``) or publishing one converts every field between Python
-and C, and the node then converts the lists again to numpy. With raw take/publish
+Why: the 1 kHz loop is CPU-bound, and rclpy's message path is a large part of it. Taking a
+message as a Python object (``take_message(type, False)``) or publishing one converts every
+field between Python and C, names included, each cycle. With raw take/publish
 (``subscription.handle.take_message(type, True)`` returns the serialized ``bytes``;
-``Publisher.publish(bytes)`` sends pre-serialized bytes) this module does the (de)serializing:
-the encoder writes only the stamp and the doubles into a buffer whose constant part (header,
-frame id, joint names, counts) is built once; the decoder compares the joint names as one
-masked integer and views the doubles in place. Figures: ``python -m harness.bench_cdr``
-(docs in that module; a 7-joint JointState is encoded in ~2 µs instead of ~12 µs).
+``Publisher.publish(bytes)`` sends them as they are) this module does the (de)serializing: the
+encoder writes only the stamp and the doubles into a buffer whose constant part (header,
+frame_id, joint names, counts) is built once; the decoder compares the joint names as one
+masked integer and views the doubles in place. Measured (``python -m harness.bench_cdr``,
+7 joints, one process, p50): a JointState costs 4.4 µs to publish raw instead of 8.0 µs and
+5.0 µs to take raw and decode instead of 12.0 µs, ~10 µs less per message; a TorqueCommand
+3.9 + 4.3 µs instead of 7.0 + 10.4 µs, ~9 µs less.
 
 Format: XCDR1 (plain CDR) as rmw_fastrtps writes it: a 4-byte encapsulation header
 ``00 01 00 00`` (CDR little-endian, options ignored on reading), then the fields with each
@@ -55,6 +57,7 @@ _F64 = np.dtype("<f8")
 _MIN_STRING_BYTES = 8
 
 FloatArray = npt.NDArray[np.float64]
+Values = FloatArray | Sequence[float]  # what an encoder writes: one value per joint
 
 
 class CdrError(ValueError):
@@ -291,16 +294,14 @@ class _Encoder:
         offsets = []
         for _ in range(arrays):
             buf += _U32.pack(n)
-            if n:
+            if n:  # an empty array has no alignment gap
                 buf += bytes(_pad(len(buf), 8))
-                offsets.append(len(buf))
-                buf += bytes(8 * n)
+            offsets.append(len(buf))
+            buf += bytes(8 * n)
         self._buf = buf
-        # Empty arrays need no view (and no alignment); writing zero values is then a no-op.
-        self._views = [np.frombuffer(buf, _F64, n, at) for at in offsets] or [
-            np.empty(0) for _ in range(arrays)]
+        self._views = [np.frombuffer(buf, _F64, n, at) for at in offsets]  # writable: a bytearray
 
-    def _write(self, sec: int, nanosec: int, arrays: Sequence[npt.ArrayLike]) -> bytes:
+    def _write(self, sec: int, nanosec: int, arrays: Sequence[Values]) -> bytes:
         try:
             _STAMP.pack_into(self._buf, ORIGIN, sec, nanosec)
         except struct.error as exc:
@@ -314,13 +315,17 @@ class _Encoder:
 
 
 class JointStateEncoder(_Encoder):
-    """sensor_msgs/JointState bytes for fixed joint names and frame_id, ready for publish()."""
+    """sensor_msgs/JointState bytes for fixed joint names and frame_id, ready for publish().
+
+    ``encode`` returns a copy of the buffer (~0.1 µs): rclpy's ``Publisher.publish`` sends
+    ``bytes`` raw and refuses a bytearray or memoryview.
+    """
 
     def __init__(self, names: Sequence[str], frame_id: str = "") -> None:
         super().__init__(names, frame_id, 3)
 
-    def encode(self, sec: int, nanosec: int, position: npt.ArrayLike, velocity: npt.ArrayLike,
-               effort: npt.ArrayLike) -> bytes:
+    def encode(self, sec: int, nanosec: int, position: Values, velocity: Values,
+               effort: Values) -> bytes:
         """The message stamped (sec, nanosec) with one value per joint in each array."""
         return self._write(sec, nanosec, (position, velocity, effort))
 
@@ -331,6 +336,6 @@ class TorqueCommandEncoder(_Encoder):
     def __init__(self, names: Sequence[str], frame_id: str = "") -> None:
         super().__init__(names, frame_id, 1)
 
-    def encode(self, sec: int, nanosec: int, effort: npt.ArrayLike) -> bytes:
+    def encode(self, sec: int, nanosec: int, effort: Values) -> bytes:
         """The command stamped (sec, nanosec) with one effort per joint."""
         return self._write(sec, nanosec, (effort,))
