@@ -114,6 +114,13 @@ def same_bits(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray) 
     return np.asarray(a, "<f8").tobytes() == np.asarray(b, "<f8").tobytes()
 
 
+def fields(msg: JointState | TorqueCommand) -> tuple:
+    """An rclpy message's stamp, frame_id, names and arrays (as bytes), to compare two."""
+    arrays = ("effort",) if isinstance(msg, TorqueCommand) else ("position", "velocity", "effort")
+    return (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id, tuple(msg.name),
+            *(np.asarray(getattr(msg, a), "<f8").tobytes() for a in arrays))
+
+
 def assert_view_is(view: cdr.JointStateView, msg: JointState) -> None:
     assert (view.sec, view.nanosec) == (msg.header.stamp.sec, msg.header.stamp.nanosec)
     assert view.frame_id == msg.header.frame_id
@@ -221,11 +228,10 @@ def test_joint_state_decoder_reads_rclpys_bytes(parts: tuple) -> None:
 def test_rclpy_reads_the_encoders_bytes(parts: tuple) -> None:
     frame_id, name, p, v, e, s, ns = parts
     msg = deserialize_message(JointStateEncoder(name, frame_id).encode(s, ns, p, v, e), JointState)
-    assert_view_is(decode_joint_state(serialize_message(msg)), joint_state(*parts))
+    assert fields(msg) == fields(joint_state(*parts))
     command = deserialize_message(TorqueCommandEncoder(name, frame_id).encode(s, ns, e),
                                   TorqueCommand)
-    assert_command_is(decode_torque_command(serialize_message(command)),
-                      torque_command(frame_id, name, e, s, ns))
+    assert fields(command) == fields(torque_command(frame_id, name, e, s, ns))
 
 
 @SETTINGS
@@ -309,8 +315,8 @@ def test_fast_and_general_paths_agree(parts: tuple, data: st.DataObject) -> None
     expected = data.draw(st.sampled_from([tuple(msg.name), LWR, ()]))
     for _ in range(data.draw(st.integers(0, 3))):
         buf[data.draw(st.integers(0, len(buf) - 1))] ^= data.draw(st.integers(1, 255))
-    fast, general = decode_outcome(JointStateDecoder(expected).decode, bytes(buf)), \
-        decode_outcome(decode_joint_state, bytes(buf))
+    fast = decode_outcome(JointStateDecoder(expected).decode, bytes(buf))
+    general = decode_outcome(decode_joint_state, bytes(buf))
     if isinstance(general, CdrError):
         assert isinstance(fast, CdrError) and str(fast) == str(general)
     else:
