@@ -8,9 +8,10 @@ field between Python and C, names included, each cycle. With raw take/publish
 encoder writes only the stamp and the doubles into a buffer whose constant part (header,
 frame_id, joint names, counts) is built once; the decoder compares the joint names as one
 masked integer and views the doubles in place. Measured (``python -m harness.bench_cdr``,
-7 joints, one process, p50): a JointState costs 4.4 µs to publish raw instead of 8.0 µs and
-5.0 µs to take raw and decode instead of 12.0 µs, ~10 µs less per message; a TorqueCommand
-3.9 + 4.3 µs instead of 7.0 + 10.4 µs, ~9 µs less.
+7 joints, one process, p50 of two runs on a loaded 2-core machine): a JointState costs
+4.4-4.7 µs to publish raw instead of 8.0-11.8 µs, and 5.0-5.3 µs to take raw and decode
+instead of 12.0-17.2 µs: ~10 µs less per message; a TorqueCommand 3.9 + 4.2-4.3 µs instead
+of 7.0-7.6 + 10.4-11.0 µs: ~9 µs less.
 
 Format: XCDR1 (plain CDR) as rmw_fastrtps writes it: a 4-byte encapsulation header
 ``00 01 00 00`` (CDR little-endian, options ignored on reading), then the fields with each
