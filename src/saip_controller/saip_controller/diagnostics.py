@@ -33,6 +33,7 @@ class LoopStatistics:
     cycles: int = 0
     min_stiffness_scale: float = 1.0
     max_damping_scale: float = 1.0
+    min_power_scale: float = 1.0
     max_energy_total: float = 0.0
     max_power: float = -np.inf
     saturated_cycles: int = 0
@@ -58,6 +59,7 @@ class LoopStatistics:
         self.cycles += 1
         self.min_stiffness_scale = min(self.min_stiffness_scale, out.stiffness_scale)
         self.max_damping_scale = max(self.max_damping_scale, out.damping_scale)
+        self.min_power_scale = min(self.min_power_scale, out.power_scale)
         self.max_energy_total = max(self.max_energy_total, out.energy_total)
         self.max_power = max(self.max_power, out.power_manipulator)
         self.saturated_cycles += bool(np.any(out.torque_saturated))
@@ -97,6 +99,7 @@ class LoopStatistics:
         ]
         self.cycles = 0
         self.min_stiffness_scale, self.max_damping_scale = 1.0, 1.0
+        self.min_power_scale = 1.0
         self.max_energy_total, self.max_power = 0.0, -np.inf
         self.saturated_cycles = 0
         self.rejected_at_last_report = sum(self.rejected.values())
@@ -129,12 +132,13 @@ class LoopStatistics:
 
     def _safety(self, e_max: float, p_max: float) -> DiagnosticStatus:
         energy_limited = self.min_stiffness_scale < 1.0
-        power_limited = self.max_damping_scale > 1.0
+        power_limited = self.max_damping_scale > 1.0 or self.min_power_scale < 1.0
         values = {"e_max_j": e_max, "p_max_w": p_max,
                   "energy_total_max_j": f"{self.max_energy_total:.4f}",
                   "power_manipulator_max_w": f"{max(self.max_power, 0.0):.4f}",
                   "stiffness_scale_min": f"{self.min_stiffness_scale:.4f}",
                   "damping_scale_max": f"{self.max_damping_scale:.4f}",
+                  "power_scale_min": f"{self.min_power_scale:.4f}",
                   "torque_saturated_cycles": self.saturated_cycles}
         active = [name for name, on in (("energy", energy_limited), ("power", power_limited),
                                         ("torque", self.saturated_cycles > 0)) if on]

@@ -151,7 +151,9 @@ def fill_state(msg: SaipState, out: SaipOutput, e_max: float, p_max: float) -> N
     msg.energy_total = out.energy_total
     msg.stiffness_scale = out.stiffness_scale
     msg.damping_scale = out.damping_scale
+    msg.power_scale = out.power_scale
     msg.power_manipulator = out.power_manipulator
+    msg.power_manipulator_desired = out.power_manipulator_desired
     msg.power_gravity = out.power_gravity
     msg.tank_energy = out.tank_energy.tolist()
     msg.tank_depleted = out.tank_depleted.tolist()

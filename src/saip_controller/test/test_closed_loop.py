@@ -67,8 +67,9 @@ def test_power_from_the_controller_stays_below_p_max(
     assert not saturated.all()
     assert r.series("power_manipulator").max() <= 2.0 * (1.0 + 1e-9)
     assert r.series("damping_scale").max() > 1.0
-    applied_power = np.einsum("ij,ij->i", r.series("tau_tank"), r.qd)
-    assert applied_power[~saturated].max() <= 2.0 * (1.0 + 1e-9)
+    applied_power = np.einsum("ij,ij->i", r.series("tau_tank"), r.qd)  # of what was sent
+    np.testing.assert_allclose(r.series("power_manipulator"), applied_power, atol=1e-9)
+    assert applied_power.max() <= 2.0 * (1.0 + 1e-9)  # saturated cycles included
 
 
 @pytest.mark.parametrize("gravity", list(GravityCompensation))

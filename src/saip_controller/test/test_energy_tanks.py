@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from saip_controller.core import EnergyTanks, ParameterError, TankMode, tank_torque
+from saip_controller.core import EnergyTanks, InputError, ParameterError, TankMode, tank_torque
 
 DT = 1e-3
 N = 7
@@ -46,13 +46,15 @@ def random_run(
     kappa: float = 1.0,
     torque_scale: float = 100.0,
     disturbance: float = 0.0,
+    scaled: bool = False,
 ) -> dict[str, np.ndarray]:
     """Random desired torques (noise plus a braking damper that refills the tanks) and known
     bias torques on a coupled plant, plus an unknown disturbance (random q̇ kicks between
     periods keep every regime visited). Returns, per joint: the real
     work Σ τΔq, the sampled Σ τq̇Δt, the scheme's stated difference Σ κΔt² τ q̈, max |τ/τ_c|,
     the min energy, and the worst step dip H_k − (min(H_{k−1}, 0) − m⁺_{k−1}) with m the
-    disturbance's work on τ over the period (the misprediction)."""
+    disturbance's work on τ over the period (the misprediction). ``scaled``: every other
+    command is sent scaled by a random α ∈ [0, 1] (`scale_command`, the step's power clamp)."""
     Minv = coupled_inverse_inertia(rng)
     plant = HeldTorquePlant(Minv, kappa, rng)
     zero = np.zeros(N)
@@ -67,6 +69,10 @@ def random_run(
         tau_bias = rng.normal(size=N)
         H_before = tanks.energy.copy()
         tau = tanks.exchange(tau_c, plant.q, plant.qd, DT, Minv, tau_bias)
+        if scaled and k % 2:
+            alpha = rng.uniform(0.0, 1.0)
+            tanks.scale_command(alpha)
+            tau = alpha * tau
         floor = np.minimum(H_before, 0.0) - np.maximum(mispredicted, 0.0)
         acc["dip"] = np.maximum(acc["dip"], floor - tanks.energy)
         acc["H_min"] = np.minimum(acc["H_min"], tanks.energy)
@@ -100,6 +106,23 @@ def test_balance_is_exact_and_energy_never_negative(
     assert tanks.dissipated.max() > 0.0  # some tank was full: the case is exercised
     assert r["H_min"].min() <= 0.05  # and some was depleted at times
     assert np.abs(r["stated"]).max() > 0.1  # the held torque's self-work matters here
+
+
+@pytest.mark.parametrize("mode", list(TankMode))
+def test_a_command_scaled_toward_zero_is_booked_and_keeps_every_tank_non_negative(
+    mode: TankMode, rng: np.random.Generator
+) -> None:
+    """The power clamp sends α τ, α ∈ [0, 1]: the tanks book exactly that, and the gate's
+    bound still holds for it (W̄_i convex through 0), so no tank goes below zero."""
+    tanks = make_tanks(mode)
+    H0 = tanks.energy.copy()
+    r = random_run(tanks, rng, 3000, scaled=True)
+    np.testing.assert_allclose(tanks.energy - H0, -r["work"] - tanks.dissipated, atol=1e-12)
+    assert r["H_min"].min() >= -1e-15
+    assert r["H_min"].min() <= 0.05  # some tank was depleted at times
+    for alpha in (-0.1, 1.1, float("nan")):
+        with pytest.raises(InputError, match="alpha"):
+            tanks.scale_command(alpha)
 
 
 @pytest.mark.parametrize("mode", list(TankMode))

@@ -1,4 +1,5 @@
-"""What the controller node refuses before anything reaches the math core, and why."""
+"""What the controller node refuses before anything reaches the math core, and why; what
+~/state reports."""
 
 from __future__ import annotations
 
@@ -10,15 +11,24 @@ from geometry_msgs.msg import Pose
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from saip_controller.core import (
+    RobotModel,
+    SaipController,
+    SaipParameters,
+    SaipTarget,
+    apply_changes,
+)
 from saip_controller.messages import (
     JointOrder,
     RejectedInputError,
     check_reachable,
+    fill_state,
     homogeneous_to_pose,
     joint_reference,
     joint_state_arrays,
     pose_to_homogeneous,
 )
+from saip_msgs.msg import SaipState
 
 NAMES = ("a", "b", "c")
 LOWER, UPPER = np.full(3, -2.0), np.full(3, 2.0)  # joint ranges of the tests' 3-joint arm
@@ -136,3 +146,27 @@ def test_a_pose_beyond_the_reach_sphere_is_refused_and_one_on_it_is_taken() -> N
     with pytest.raises(RejectedInputError) as info:
         check_reachable(beyond, centre, radius)
     assert info.value.kind == "setpoint_unreachable" and "0.801 m" in str(info.value)
+
+
+def test_the_state_message_reports_what_was_sent(robot_model: RobotModel) -> None:
+    """~/state carries every figure of the step under the same name, and its power is the
+    one of the active torque sent: (tau_applied − tau_gravity) · q̇, here with the power clamp
+    acting on a stiff spring whose torque the limits clipped (issue #16)."""
+    params = apply_changes(SaipParameters(), {
+        "stiffness_translational": (1e5,) * 3, "stiffness_rotational": (1e4,) * 3,
+        "e_max": 100.0, "gravity_compensation": "controller"})
+    q = np.array([0.3, 0.5, -0.2, 1.2, 0.1, -0.6, 0.2])
+    qd = np.array([1.0, -1.0, 0.8, -0.8, 1.0, 1.0, -1.0])
+    target = SaipTarget(robot_model.compute(q + 0.3, np.zeros(7)).H_t0)
+    out = SaipController(robot_model, params).step(q, qd, target, 1e-3)
+    # the case is exercised: β held the asked power at P_max, the limits raised it again
+    assert out.damping_scale > 1.0 and out.torque_saturated.any() and out.power_scale < 1.0
+    msg = SaipState()
+    fill_state(msg, out, params.e_max, params.p_max)
+    for name, value in out._asdict().items():
+        if hasattr(msg, name) and np.ndim(value) <= 1:  # figures and joint arrays; not poses
+            np.testing.assert_array_equal(np.asarray(getattr(msg, name)), value, err_msg=name)
+    sent = np.array(msg.tau_applied) - np.array(msg.tau_gravity)
+    assert msg.power_manipulator == pytest.approx(float(sent @ qd), abs=1e-9)
+    assert msg.power_manipulator == pytest.approx(params.p_max)
+    assert msg.power_manipulator_desired == pytest.approx(params.p_max)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from conftest import random_configuration
@@ -14,6 +16,8 @@ from saip_controller.core import (
     gravity_power,
     kinetic_energy,
     manipulator_power,
+    positive_potential,
+    power_scale,
     stiffness_scale,
     total_energy,
 )
@@ -28,13 +32,17 @@ power = st.floats(min_value=-1e4, max_value=1e4, allow_nan=False)
 def test_lambda_is_a_scale_and_keeps_the_energy_below_the_limit(
     T_K: float, V_Pi: float, E_max: float
 ) -> None:
+    """E_tot = T_K + λV_Pi⁺ ≤ E_max wherever T_K ≤ E_max; a negative V_Pi (coupling stiffness)
+    is counted as 0, so it never keeps the spring on once T_K alone exceeds E_max."""
     lam = stiffness_scale(T_K, V_Pi, E_max)
+    V_plus = positive_potential(V_Pi)
+    assert V_plus == max(V_Pi, 0.0)
     assert 0.0 <= lam <= 1.0
     if E_max >= T_K:
-        assert total_energy(T_K, lam * V_Pi) <= E_max * (1.0 + 1e-12)
-    if E_max < T_K and total_energy(T_K, V_Pi) > E_max:
+        assert total_energy(T_K, lam * V_plus) <= E_max * (1.0 + 1e-12)
+    else:
         assert lam == 0.0  # spring off: the arm alone holds more than allowed
-    if total_energy(T_K, V_Pi) <= E_max:
+    if total_energy(T_K, V_plus) <= E_max:
         assert lam == 1.0
 
 
@@ -48,12 +56,28 @@ def test_beta_is_at_least_one_and_keeps_the_power_below_the_limit(
     P_undamped: float, P_damping_i: float, P_max: float
 ) -> None:
     beta = damping_scale(P_undamped, P_damping_i, P_max)
-    assert beta >= 1.0
+    assert 1.0 <= beta < math.inf  # an infinite β would give ∞·0 = NaN torques
     P_cm = P_undamped - beta * P_damping_i
-    if P_damping_i > 0.0:
+    if P_damping_i > 0.0 and (P_undamped - P_max) / P_damping_i < math.inf:
         assert P_cm <= P_max + 1e-9 * max(1.0, abs(P_undamped))
     if P_undamped - P_damping_i <= P_max:
         assert beta == 1.0
+
+
+@given(P_cm=power, P_max=positive)
+def test_the_power_clamp_scales_the_power_to_p_max(P_cm: float, P_max: float) -> None:
+    alpha = power_scale(P_cm, P_max)
+    assert 0.0 < alpha <= 1.0
+    assert alpha * P_cm <= P_max * (1.0 + 1e-15)
+    if P_cm <= P_max:
+        assert alpha == 1.0
+    else:
+        assert alpha * P_cm == pytest.approx(P_max, rel=1e-15)
+
+
+def test_a_power_that_is_not_finite_sends_nothing() -> None:
+    assert power_scale(math.inf, 1.0) == 0.0
+    assert power_scale(math.nan, 1.0) == 0.0
 
 
 @given(P_max=positive)

@@ -78,9 +78,11 @@ def test_robot_gravity_mode_leaves_gravity_out_of_the_command(
     by_robot = controller_with(robot_model, **{**UNLIMITED, "gravity_compensation": "robot"})
     out = by_robot.step(q, qd, target, DT)
     np.testing.assert_allclose(
-        by_controller.tau_applied - out.tau_applied, out.tau_gravity, atol=1e-12
+        by_controller.tau_applied - out.tau_applied, by_controller.tau_gravity, atol=1e-12
     )
     np.testing.assert_array_equal(out.tau_applied, out.tau_tank)
+    np.testing.assert_array_equal(out.tau_gravity, 0.0)  # none in the command
+    assert out.power_gravity == by_controller.power_gravity  # P_cg, whoever compensates
 
 
 @pytest.mark.parametrize("gravity", list(GravityCompensation))
@@ -91,8 +93,9 @@ def test_at_rest_on_target_only_gravity_is_commanded(
     q = random_configuration(rng, robot_model)
     target = SaipTarget(robot_model.compute(q, np.zeros(7)).H_t0)
     out = ctrl.step(q, np.zeros(7), target, DT)
-    expected = out.tau_gravity if gravity is GravityCompensation.CONTROLLER else np.zeros(7)
-    np.testing.assert_allclose(out.tau_applied, expected, atol=1e-9)
+    np.testing.assert_allclose(out.tau_applied, out.tau_gravity, atol=1e-9)
+    if gravity is GravityCompensation.ROBOT:
+        np.testing.assert_array_equal(out.tau_gravity, 0.0)
     assert (out.stiffness_scale, out.damping_scale) == (1.0, 1.0)
     assert out.energy_total == pytest.approx(0.0, abs=1e-12)
     assert out.error_rotational == pytest.approx(0.0, abs=1e-6)

@@ -12,17 +12,22 @@ float64 p_max                  # [W]
 
 # Energies (3.19)-(3.25).
 float64 energy_kinetic         # T_K = 1/2 qd' M qd [J]
-float64 energy_potential       # lambda * V_Pi, spring energy after the energy limiter [J]
-float64 energy_potential_initial  # V_Pi, spring energy with the initial co-stiffness [J]
-float64 energy_total           # T_K + lambda * V_Pi [J]
+float64 energy_potential       # lambda * max(V_Pi, 0), spring energy after the energy limiter [J]
+float64 energy_potential_initial  # V_Pi, spring energy with the initial co-stiffness; < 0 possible with coupling stiffness [J]
+float64 energy_total           # T_K + energy_potential; <= e_max in every cycle where T_K <= e_max [J]
 
-# Safety scalings: lambda in [0, 1] on every co-stiffness (3.23), beta >= 1 on damping (3.27).
+# Safety scalings: lambda in [0, 1] on every co-stiffness (3.23), beta >= 1 on damping (3.27),
+# alpha in (0, 1] on the active torque sent (the power clamp after limits and tanks).
 float64 stiffness_scale
 float64 damping_scale
+float64 power_scale
 
-# Power flowing from the controller into the manipulator after beta (3.26) [W],
-# and the power spent on gravity compensation [W].
+# Power [W] from the controller into the manipulator (3.26), gravity compensation excluded:
+# of the active torque sent, tau_tank . qd = (tau_applied - tau_gravity) . qd, <= p_max;
+# of the active torque asked for, tau_desired . qd, before limits, tanks and clamp.
+# And the power of the model's gravity compensation G(q) . qd, whoever adds it [W].
 float64 power_manipulator
+float64 power_manipulator_desired
 float64 power_gravity
 
 # Energy tanks, one per joint.
@@ -31,9 +36,9 @@ bool[] tank_depleted           # H_i <= epsilon and the joint would draw energy
 
 # Torques [N*m].
 float64[] tau_desired          # tau_c from the layers above the tanks
-float64[] tau_tank             # what the tanks deliver (and account for)
-float64[] tau_applied          # what was sent to the robot
-float64[] tau_gravity          # gravity compensation computed by the controller (0 if the robot does it)
+float64[] tau_tank             # the active torque sent: after limits, tanks and power clamp (what the tanks book)
+float64[] tau_applied          # what was sent to the robot: tau_tank + tau_gravity
+float64[] tau_gravity          # gravity compensation in tau_applied: G(q) after the limits, 0 if the robot adds it
 bool[] torque_saturated        # the joint's torque hit its limit
 
 # Tracking.

@@ -32,6 +32,8 @@ from .safety_layer import (
     gravity_power,
     kinetic_energy,
     manipulator_power,
+    positive_potential,
+    power_scale,
     stiffness_scale,
     total_energy,
 )
@@ -86,7 +88,9 @@ __all__ = [
     "markdown_table",
     "negative_damping_torque",
     "parameter_spec",
+    "positive_potential",
     "potential_energy",
+    "power_scale",
     "relative_configuration",
     "stiffness_scale",
     "tank_torque",

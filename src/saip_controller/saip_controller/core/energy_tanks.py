@@ -61,6 +61,10 @@ if H_i > ε or W̄_i(1) < 0 (energy flows back: always allowed); else 0 (HARD) o
 W̄_i(σ_i) ≤ max(H_i, 0): W̄_i is a convex quadratic through 0, so that is its positive root.
 Hence a tank at or below zero delivers no positive power.
 
+Scaling the command afterwards. W̄_i is convex with W̄_i(0) = 0, so W̄_i(α σ_i) ≤ α W̄_i(σ_i)
+≤ max(H_i, 0) for α ∈ [0, 1]: a command scaled toward zero after the gate (the step's power
+clamp, `scale_command`) keeps every bound above, as long as the tanks book the scaled one.
+
 Residual: if the plant follows the model over the period, W_i ≤ W̄_i ≤ H_i and no H_i goes
 below zero (up to rounding). What the model does not know — contacts, model errors, the
 change of M, C within the period (O(Δt³)), a period longer than Δt — can make the booked
@@ -82,7 +86,7 @@ from enum import StrEnum
 
 import numpy as np
 
-from .errors import ParameterError
+from .errors import InputError, ParameterError
 from .screw import FloatArray
 
 
@@ -221,6 +225,18 @@ class EnergyTanks:
         """The torque last returned is not being applied through the tanks (a start, or the
         tanks are bypassed): the next `exchange` books nothing."""
         self._q_last = None
+
+    def scale_command(self, alpha: float) -> None:
+        """The command the last `exchange` returned is sent scaled by α ∈ [0, 1] (the step's
+        power clamp): book that one at the next step. The gate's bound still holds for it
+        (module docstring, "Scaling the command afterwards").
+
+        Raises:
+            InputError: α is outside [0, 1]; a larger α could overdraw a tank.
+        """
+        if not 0.0 <= alpha <= 1.0:
+            raise InputError("alpha", alpha, "need 0 ≤ α ≤ 1")
+        self._tau_last = [alpha * tau_i for tau_i in self._tau_last]
 
     def exchange(
         self,

@@ -1,12 +1,17 @@
 """Energy and power limiter of the safety-aware controller (section 3.2.2, (3.19)–(3.29)).
 
 The limiter shapes the impedance: λ scales every co-stiffness (3.23) so that the kinetic
-energy plus the spring's potential stays below E_max (3.24); β scales the joint damping
-(3.27) so that the power flowing from the controller into the manipulator stays below
-P_max (3.28). Every corner case the print leaves open is closed here, see each function.
+energy plus the spring's potential stays below E_max (3.24) wherever the kinetic energy alone
+does; β scales the joint damping (3.27) so that the power the layers above the tanks ask for
+stays below P_max (3.28). The torque limits and the tanks change that torque afterwards, so
+the step ends with a clamp α on the torque sent (`power_scale`), which is what bounds the
+power that reaches the arm. Every corner case the print leaves open is closed here, see
+each function.
 """
 
 from __future__ import annotations
+
+import math
 
 from .screw import FloatArray
 
@@ -21,27 +26,40 @@ def total_energy(T_K: float, V_P: float) -> float:
     return T_K + V_P
 
 
+def positive_potential(V_Pi: float) -> float:
+    """V_Pi⁺ = max(V_Pi, 0) [J]: the spring's potential as the energy limiter counts it.
+
+    With coupling stiffness (K_c ≠ 0) V_Pi < 0 far from the rest pose (`potential_energy`).
+    Counted as it is, it would offset the kinetic energy in E_tot (3.22): the spring would
+    stay on up to T_K = E_max + |V_Pi|. Counted as 0 it offsets nothing: E_tot ≥ T_K always.
+    """
+    return V_Pi if V_Pi > 0.0 else 0.0
+
+
 def stiffness_scale(T_K: float, V_Pi: float, E_max: float) -> float:
     """Energy limiter λ (3.24): scale of every co-stiffness, G_x = λ G_xi (3.23).
 
-    λ = 1 if E_tot,i = T_K + V_Pi ≤ E_max, else (E_max − T_K)/V_Pi clipped to [0, 1].
+    With V_Pi⁺ = `positive_potential`(V_Pi): λ = 1 if E_tot,i = T_K + V_Pi⁺ ≤ E_max, else
+    (E_max − T_K)/V_Pi⁺ clipped to [0, 1].
     Corner cases:
     - T_K ≥ E_max (the arm alone already holds the allowed energy): λ = 0, spring off; the
       unclipped formula would be negative, i.e. a spring pushing away from the target.
     - V_Pi ≤ 0 (at H_t = H_d, or with coupling stiffness far from it, see
-      `potential_energy`): no division; then E_tot,i > E_max implies T_K > E_max, so λ = 0.
-    Invariant: λ ∈ [0, 1], and T_K + λ V_Pi ≤ E_max whenever T_K ≤ E_max.
+      `potential_energy`): V_Pi⁺ = 0, no division; λ = 1 while T_K ≤ E_max, else 0.
+    Invariant: λ ∈ [0, 1]; T_K + λ V_Pi⁺ ≤ E_max whenever T_K ≤ E_max, λ = 0 whenever
+    T_K > E_max. λ scales the spring alone: it cannot bound T_K.
 
     Args:
         T_K: kinetic energy (3.19) [J].
         V_Pi: spring potential with the initial co-stiffness (3.22) [J].
         E_max: energy threshold [J], > 0.
     """
-    if T_K + V_Pi <= E_max:
+    V_plus = positive_potential(V_Pi)
+    if T_K + V_plus <= E_max:
         return 1.0
-    if T_K >= E_max or V_Pi <= 0.0:  # noqa: SIM300 - thesis symbols, not constants
+    if T_K >= E_max:  # noqa: SIM300 - thesis symbols, not constants
         return 0.0
-    return min(1.0, (E_max - T_K) / V_Pi)
+    return min(1.0, (E_max - T_K) / V_plus)  # V_plus > 0 here
 
 
 def manipulator_power(tau_active: FloatArray, qd: FloatArray) -> float:
@@ -49,8 +67,8 @@ def manipulator_power(tau_active: FloatArray, qd: FloatArray) -> float:
 
     The thesis counts the spring and the damping; this project counts every torque that
     goes through the energy tanks (spring, damping, Coriolis compensation, feedforward,
-    upper-layer torque), so that P_max bounds the real active power. Gravity compensation is
-    excluded, it is P_cg (`gravity_power`).
+    upper-layer torque, an injected fault), so that P_max bounds the real active power.
+    Gravity compensation is excluded, it is P_cg (`gravity_power`).
     """
     return float(tau_active.dot(qd))
 
@@ -69,6 +87,9 @@ def damping_scale(P_undamped: float, P_damping_i: float, P_max: float) -> float:
     - β ≥ 1 always: P_cm(1) > P_max means P_undamped − P_max > P_damping_i ≥ 0.
     - P_damping_i = q̇ᵀB̄_i q̇ = 0 (at rest, or moving only joints without damping):
       no division; P_cm cannot be changed by β, so β = 1 (at rest P_cm = 0 ≤ P_max).
+    - P_damping_i so small that the quotient overflows (vanishing q̇ or B̄_i): β = 1 as
+      above; an infinite β would make ∞·0 = NaN torques on the joints at rest.
+    β alone does not bound what is sent: `power_scale` does.
 
     Args:
         P_undamped: power of all active torques except the damping, ((3.26) without −B̄q̇) [W].
@@ -77,4 +98,25 @@ def damping_scale(P_undamped: float, P_damping_i: float, P_max: float) -> float:
     """
     if P_undamped - P_damping_i <= P_max or P_damping_i <= 0.0:
         return 1.0
-    return max(1.0, (P_undamped - P_max) / P_damping_i)
+    beta = (P_undamped - P_max) / P_damping_i
+    return max(1.0, beta) if beta < math.inf else 1.0
+
+
+def power_scale(P_cm: float, P_max: float) -> float:
+    """Power clamp α on the active torque sent: α τ has the power α P_cm ≤ P_max.
+
+    α = 1 if P_cm ≤ P_max (the torque passes unchanged), else P_max / P_cm ∈ (0, 1), and 0
+    for a power that is not finite (a q̇ beyond any physical range overflows τᵀq̇). Needed
+    after β (3.28) because the torque limits and the tanks change the torque β was computed
+    on: clipping a braking joint, or a tank cutting one, raises the power. Scaling by
+    α ∈ (0, 1] keeps the command inside the limits (per joint, Ĝ_i and Ĝ_i + τ_i lie in
+    [−L_i, L_i], so does Ĝ_i + α τ_i between them) and never raises a tank's bound on its
+    outflow (`EnergyTanks.scale_command`).
+
+    Args:
+        P_cm: power of the active torque after the limits and the tanks [W].
+        P_max: power threshold [W], > 0.
+    """
+    if P_cm <= P_max:
+        return 1.0
+    return P_max / P_cm if P_cm < math.inf else 0.0

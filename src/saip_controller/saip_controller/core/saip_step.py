@@ -11,7 +11,10 @@
    a bound of the coming period's outflow. The controller books the torque it last output:
    it assumes the robot held that command until this step (true for a late cycle bridged
    by holding the previous command, as FRI does).
-5. Gravity compensation Ĝ(q) is added last, outside the tanks, when the controller (not the
+5. Power clamp: the limits and the tanks changed the torque β was computed on, so the
+   active torque sent is scaled by α (`power_scale`) to keep its power ≤ P_max; the tanks
+   book the scaled torque. A no-op (the same bits) when the power is within P_max.
+6. Gravity compensation Ĝ(q) is added last, outside the tanks, when the controller (not the
    robot) compensates it.
 """
 
@@ -35,6 +38,8 @@ from .safety_layer import (
     gravity_power,
     kinetic_energy,
     manipulator_power,
+    positive_potential,
+    power_scale,
     stiffness_scale,
     total_energy,
 )
@@ -75,6 +80,23 @@ def _torque_limits(
     return G_limited, tau_limited, (tau_limited != tau_desired) | (G_limited != G)
 
 
+def _power_clamp(
+    tau: FloatArray, qd: FloatArray, P_max: float, tanks: EnergyTanks | None
+) -> tuple[FloatArray, float, float]:
+    """Layer 5: the active torque sent, scaled by α (`power_scale`) so that P_cm = τᵀq̇ ≤
+    P_max (3.26) whatever the limits and the tanks did to β's torque; scaling toward 0 keeps
+    the limits and the tanks' bounds, and the tanks book the scaled torque. Returns τ (the
+    same array when α = 1), P_cm and α."""
+    P_cm = manipulator_power(tau, qd)
+    alpha = power_scale(P_cm, P_max)
+    if alpha == 1.0:
+        return tau, P_cm, alpha
+    tau = alpha * tau
+    if tanks is not None:
+        tanks.scale_command(alpha)
+    return tau, manipulator_power(tau, qd), alpha
+
+
 @dataclass(frozen=True, slots=True)
 class SaipTarget:
     """What the controller tracks.
@@ -111,20 +133,26 @@ class SaipOutput(NamedTuple):
     A NamedTuple rather than a dataclass: it is built every cycle.
 
     Attributes:
-        tau_applied: the command sent to the joints: tau_tank plus Ĝ(q) when the controller
-            compensates gravity (excludes gravity when the robot does), (n,).
+        tau_applied: the command sent to the joints, tau_tank + tau_gravity, (n,).
         tau_desired: τ_c, the active torque before limits and tanks (with an injected
             fault, `fault_injection`), (n,).
-        tau_tank: the active torque the tanks delivered and accounted for, (n,).
-        tau_gravity: the model's G(q), whoever compensates it, (n,).
+        tau_tank: the active torque sent: τ_c after the limits, the tanks and the power
+            clamp; what the tanks book at the next step, (n,).
+        tau_gravity: the gravity compensation in the command: Ĝ(q) after the limits when
+            the controller compensates gravity, zeros when the robot does, (n,).
         energy_kinetic: T_K (3.19).
-        energy_potential: λ V_Pi, the spring's potential after scaling (3.25).
-        energy_potential_initial: V_Pi with the initial co-stiffness (3.22).
-        energy_total: E_tot = T_K + λ V_Pi (3.25).
+        energy_potential: λ V_Pi⁺, the spring's potential after scaling (3.25), with
+            V_Pi⁺ = max(V_Pi, 0) (`positive_potential`).
+        energy_potential_initial: V_Pi with the initial co-stiffness (3.22); < 0 is possible
+            with coupling stiffness.
+        energy_total: E_tot = T_K + λ V_Pi⁺ (3.25), ≤ E_max wherever T_K ≤ E_max.
         stiffness_scale: λ (3.24), in [0, 1].
         damping_scale: β (3.28), ≥ 1.
-        power_manipulator: P_cm after β (3.26), of all tank-routed torques before limits.
-        power_gravity: P_cg = G(q)ᵀ q̇ (3.26).
+        power_scale: α, the power clamp's scale of the active torque sent, in (0, 1].
+        power_manipulator: P_cm = tau_tankᵀ q̇ (3.26), the active power sent, ≤ P_max.
+        power_manipulator_desired: tau_desiredᵀ q̇, the power before limits, tanks and
+            clamp (β bounds it by P_max when the damping can, without a fault).
+        power_gravity: P_cg = Ĝ(q)ᵀ q̇ (3.26), of the model's Ĝ, whoever compensates it.
         tank_energy: H_i after this step, which booked the work of the torque held over
             the last period (tau_tank is booked at the next step), (n,).
         tank_depleted: H_i ≤ ε after this step, (n,) bool.
@@ -146,7 +174,9 @@ class SaipOutput(NamedTuple):
     energy_total: float
     stiffness_scale: float
     damping_scale: float
+    power_scale: float
     power_manipulator: float
+    power_manipulator_desired: float
     power_gravity: float
     tank_energy: FloatArray
     tank_depleted: FloatArray
@@ -248,6 +278,36 @@ class SaipController:
         energy (refilling them would inject energy)."""
         self._tanks.forget_command()
 
+    def _deliver(
+        self,
+        tau_limited: FloatArray,
+        q: FloatArray,
+        qd: FloatArray,
+        dt: float,
+        Minv: FloatArray,
+        Cqd: FloatArray,
+        G: FloatArray,
+        G_limited: FloatArray,
+    ) -> tuple[FloatArray, float, float]:
+        """Layers 4 and 5 of `step`: the tanks gate the limited torque (or are bypassed), then
+        the power clamp scales what they deliver (`_power_clamp`). Returns the active torque
+        sent, its power P_cm and the clamp's α."""
+        p = self._derived.parameters
+        tanks = self._tanks
+        if p.tanks_enabled:
+            # τ_b: what else the model expects to act over the period
+            tau_bias = -Cqd
+            if self._derived.gravity_by_controller:
+                tau_bias = tau_bias + (G_limited - G)  # gravity the limits left uncompensated
+            tau_tank = tanks.exchange(tau_limited, q, qd, dt, Minv, tau_bias)
+        else:
+            tanks.forget_command()  # the bypassing command is not booked when re-enabled
+            tau_tank = tau_limited
+        return _power_clamp(
+            tau_tank, qd, p.p_max if p.power_limit_enabled else math.inf,
+            tanks if p.tanks_enabled else None,
+        )
+
     def step(
         self,
         q: FloatArray,
@@ -278,7 +338,6 @@ class SaipController:
         if reference is None:  # one pass of Pinocchio, no snapshot: nothing else sees these
             H_t0, J, M, Minv, G, Cqd = self._model.cycle_terms(q, qd)
             H_t0.setflags(write=False)  # handed out as tool_pose
-            G.setflags(write=False)  # handed out as tau_gravity
         else:  # the feedforward (3.31) needs the snapshot with the derivatives (3.32)
             state = self._model.compute(q, qd, derivatives=True)
             H_t0, J, M, Minv, G, Cqd = state.H_t0, state.J, state.M, state.Minv, state.G, state.Cqd
@@ -316,39 +375,39 @@ class SaipController:
         G_limited, tau_limited, saturated = _torque_limits(
             tau_desired, G, d.torque_limit, d.neg_torque_limit
         )
-        # 4. passivity layer; τ_b: what else the model expects to act over the period
-        tanks = self._tanks
-        if p.tanks_enabled:
-            tau_bias = -Cqd
-            if d.gravity_by_controller:
-                tau_bias = tau_bias + (G_limited - G)  # gravity the limits left uncompensated
-            tau_tank = tanks.exchange(tau_limited, q, qd, dt, Minv, tau_bias)
-        else:
-            tanks.forget_command()  # the bypassing command is not booked when re-enabled
-            tau_tank = tau_limited
-        # 5. gravity outside the tanks (`gravity_compensation_torque`: Ĝ or nothing)
-        tau_applied = tau_tank + (G_limited if d.gravity_by_controller else 0.0)
+        # 4. passivity layer, 5. power clamp on what they deliver
+        tau_tank, P_cm, alpha = self._deliver(tau_limited, q, qd, dt, Minv, Cqd, G, G_limited)
+        # 6. gravity outside the tanks (`gravity_compensation_torque`: Ĝ or nothing)
+        tau_gravity = G_limited if d.gravity_by_controller else np.zeros(self._n)
+        tau_applied = tau_tank + tau_gravity
 
-        V_P = lam * V_Pi  # (3.25)
+        V_P = lam * positive_potential(V_Pi)  # (3.25), a negative V_Pi counted as 0
         W_t = np.array(W_t)
-        for a in (tau_applied, tau_desired, tau_tank, saturated, W_t):
+        for a in (tau_applied, tau_desired, tau_tank, tau_gravity, saturated, W_t):
             a.setflags(write=False)
+        tank_energy, tank_depleted, tank_dissipated = self._tanks.snapshot()
+        error_translational, error_rotational = _pose_errors(H_td_rows)
         return SaipOutput(
-            tau_applied,
-            tau_desired,
-            tau_tank,
-            G,  # tau_gravity
-            T_K,  # energy_kinetic
-            V_P,  # energy_potential
-            V_Pi,  # energy_potential_initial
-            total_energy(T_K, V_P),
-            lam,  # stiffness_scale
-            beta,  # damping_scale
-            P_undamped - beta * P_damping_i,  # power_manipulator (3.26)
-            gravity_power(G, qd),  # power_gravity
-            *tanks.snapshot(),  # tank_energy, tank_depleted, tank_dissipated
-            saturated,  # torque_saturated
-            H_t0,  # tool_pose
-            W_t,  # spring_wrench_tool
-            *_pose_errors(H_td_rows),  # error_translational, error_rotational
+            tau_applied=tau_applied,
+            tau_desired=tau_desired,
+            tau_tank=tau_tank,
+            tau_gravity=tau_gravity,
+            energy_kinetic=T_K,
+            energy_potential=V_P,
+            energy_potential_initial=V_Pi,
+            energy_total=total_energy(T_K, V_P),
+            stiffness_scale=lam,
+            damping_scale=beta,
+            power_scale=alpha,
+            power_manipulator=P_cm,
+            power_manipulator_desired=manipulator_power(tau_desired, qd),
+            power_gravity=gravity_power(G, qd),
+            tank_energy=tank_energy,
+            tank_depleted=tank_depleted,
+            tank_dissipated=tank_dissipated,
+            torque_saturated=saturated,
+            tool_pose=H_t0,
+            spring_wrench_tool=W_t,
+            error_translational=error_translational,
+            error_rotational=error_rotational,
         )
