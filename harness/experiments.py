@@ -377,8 +377,8 @@ def _plots_6_9_10(r: Results, out: Path) -> list[Path]:
 
 EXPERIMENTS: tuple[Experiment, ...] = (
     Experiment("fig6_01", "Fig. 6.1 energy and power limitation",
-               "λ holds E_tot ≤ E_max and β holds P_cm ≤ P_max on a setpoint step; with the "
-               "limiters off both are exceeded.",
+               "λ holds E_tot ≤ E_max, β and the power clamp P_cm ≤ P_max on a setpoint "
+               "step; with the limiters off both are exceeded.",
                ("fig6_01_limits", "fig6_01_no_limits"), _judge_6_1),
     Experiment("fig6_02", "Fig. 6.2 energy and power limitation, periodic motion",
                "The limits hold during a periodic joint motion with feedforward (3.31); E_max "

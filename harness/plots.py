@@ -51,7 +51,8 @@ def plot_energy(state: Series, events: Events, path: Path) -> Path:
 
 
 def plot_power(state: Series, events: Events, path: Path) -> Path:
-    """P_cm after β against P_max (3.26)-(3.29), and β."""
+    """P_cm of the torque sent (after β, the limits, the tanks and the clamp) against P_max
+    (3.26)-(3.29), and β."""
     fig, (ax, ax_b) = plt.subplots(2, 1, sharex=True, figsize=(8, 5.5),
                                    gridspec_kw={"height_ratios": [3, 1]})
     ax.plot(state.t, state["power_manipulator"], label="P_cm")

@@ -84,3 +84,27 @@ def test_feedforward_needs_derivatives_and_matching_reference(robot_model: Robot
         JointReference(np.zeros(7), np.zeros(6), np.zeros(7))
     with pytest.raises(InputError, match="'rdd'"):
         JointReference(np.zeros(7), np.zeros(7), np.full(7, np.nan))
+
+
+def test_the_feedforward_gains_are_indefinite_state_feedback(
+    robot_model: RobotModel, rng: np.random.Generator
+) -> None:
+    """τ_FF = K_p (r − q) + K_d (ṙ − q̇) + M r̈ is feedback on the tracking errors, its gains
+    taken at the measured state (README). K_p = ∂G/∂q is the symmetric Hessian of the gravity
+    potential and indefinite: on the upright arm (q = 0, gravity's unstable equilibrium) it
+    has a negative eigenvalue, a negative stiffness that pushes away from r. The symmetric
+    part of K_d = ∂(Cq̇)/∂q̇ is Ṁ(q, q̇), indefinite too."""
+    upright = robot_model.compute(np.zeros(7), np.zeros(7), derivatives=True)
+    assert np.linalg.eigvalsh(upright.dG_dq)[0] < -10.0  # [N·m/rad]
+    h = 1e-6
+    for _ in range(5):
+        q, qd = random_configuration(rng, robot_model), rng.normal(size=7)
+        s = robot_model.compute(q, qd, derivatives=True)
+        np.testing.assert_allclose(s.dG_dq, s.dG_dq.T, atol=1e-9)
+        K_p_eigenvalues = np.linalg.eigvalsh(s.dG_dq)
+        assert K_p_eigenvalues[0] < 0.0 < K_p_eigenvalues[-1]
+        M_dot = (robot_model.compute(q + h * qd, qd).M - robot_model.compute(q - h * qd, qd).M)
+        M_dot /= 2.0 * h
+        np.testing.assert_allclose(0.5 * (s.dCqd_dqd + s.dCqd_dqd.T), M_dot, atol=1e-6)
+        M_dot_eigenvalues = np.linalg.eigvalsh(M_dot)
+        assert M_dot_eigenvalues[0] < 0.0 < M_dot_eigenvalues[-1]

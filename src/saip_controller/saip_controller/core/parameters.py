@@ -46,14 +46,22 @@ def _axes(default: tuple[float, ...], unit: str, description: str, **kw: Any) ->
 class SaipParameters:
     """Validated snapshot of all controller parameters (construction validates)."""
 
-    e_max: float = param(5.0, _D, "J", "Energy threshold E_max of the energy limiter (3.24).",
-                         minimum=0.0, minimum_exclusive=True, maximum=E_MAX_CEILING)
-    p_max: float = param(5.0, _D, "W", "Power threshold P_max of the power limiter (3.28).",
-                         minimum=0.0, minimum_exclusive=True, maximum=P_MAX_CEILING)
+    e_max: float = param(
+        5.0, _D, "J", "Energy threshold E_max of the energy limiter (3.24): E_tot = T_K + "
+        "λ·max(V_Pi, 0) ≤ E_max in every cycle where T_K ≤ E_max, spring off (λ = 0) where "
+        "T_K > E_max. λ scales only the spring: T_K itself is not bounded (README).",
+        minimum=0.0, minimum_exclusive=True, maximum=E_MAX_CEILING)
+    p_max: float = param(
+        5.0, _D, "W", "Power threshold P_max: the active torque sent (after limits, tanks and "
+        "clamp; gravity compensation excluded) has τᵀq̇ ≤ P_max in every cycle; β (3.28) "
+        "raises the damping first.", minimum=0.0, minimum_exclusive=True,
+        maximum=P_MAX_CEILING)
     energy_limit_enabled: bool = param(
-        True, _B, "", "Scale the spring by λ (3.24) to keep E_tot ≤ E_max.")
+        True, _B, "", "Scale the spring by λ (3.24): E_tot ≤ E_max where T_K ≤ E_max (see "
+        "e_max).")
     power_limit_enabled: bool = param(
-        True, _B, "", "Scale the damping by β (3.28) to keep P_cm ≤ P_max.")
+        True, _B, "", "Enforce p_max: β (3.28) on the damping, then the power clamp on the "
+        "torque sent.")
     stiffness_translational: tuple[float, ...] = _axes(
         (800.0, 800.0, 800.0), "N/m", "Diagonal of K_t (3.4), desired-frame axes.", minimum=0.0,
         maximum=STIFFNESS_CEILING)
@@ -61,7 +69,9 @@ class SaipParameters:
         (30.0, 30.0, 30.0), "N·m/rad", "Diagonal of K_o (3.4), desired-frame axes.",
         minimum=0.0, maximum=STIFFNESS_CEILING / 10.0)
     stiffness_coupling: tuple[float, ...] = _axes(
-        (0.0, 0.0, 0.0), "N/rad", "Diagonal of K_c (3.4); K must stay positive semidefinite.")
+        (0.0, 0.0, 0.0), "N/rad", "Diagonal of K_c (3.4); K must stay positive semidefinite. "
+        "With K_c ≠ 0, V_Pi < 0 is possible far from the target; the energy limiter counts "
+        "it as 0.")
     joint_damping: tuple[float, ...] = _joints(
         (10.0, 10.0, 5.0, 5.0, 1.0, 1.0, 0.1), "N·m·s/rad",
         "Initial joint damping b_i, B̄_i = diag(b_i) (3.18).", minimum=0.0, maximum=200.0)
@@ -79,9 +89,10 @@ class SaipParameters:
         TankMode.SMOOTH, _S, "", "At H_i ≤ ε: 'hard' cuts the joint (u=0), 'smooth' fades it "
         "as H_i/ε.", choices=TankMode)
     feedforward_enabled: bool = param(
-        False, _B, "", "Add the joint-reference feedforward (3.31).")
+        False, _B, "", "Add the joint-reference feedforward (3.31): feedback on the tracking "
+        "errors with the indefinite gain ∂G/∂q, through the tanks; not scaled by λ (README).")
     coriolis_compensation_enabled: bool = param(
-        True, _B, "", "Add Ĉ(q,q̇)q̇ (3.18), through the tanks.")
+        True, _B, "", "Add Ĉ(q,q̇)q̇ (3.18), through the tanks; not scaled by λ.")
     gravity_compensation: GravityCompensation = param(
         GravityCompensation.ROBOT, _S, "", "Who adds Ĝ(q): 'controller' (in the command) or "
         "'robot' (the KRC under FRI).", choices=GravityCompensation)
