@@ -148,7 +148,8 @@ class SaipOutput(NamedTuple):
         energy_total: E_tot = T_K + λ V_Pi⁺ (3.25), ≤ E_max wherever T_K ≤ E_max.
         stiffness_scale: λ (3.24), in [0, 1].
         damping_scale: β (3.28), ≥ 1.
-        power_scale: α, the power clamp's scale of the active torque sent, in (0, 1].
+        power_scale: α, the power clamp's scale of the active torque sent, in (0, 1] (0 for
+            a power that is not finite, `power_scale`).
         power_manipulator: P_cm = tau_tankᵀ q̇ (3.26), the active power sent, ≤ P_max.
         power_manipulator_desired: tau_desiredᵀ q̇, the power before limits, tanks and
             clamp (β bounds it by P_max when the damping can, without a fault).
