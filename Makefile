@@ -13,8 +13,10 @@ IN_ENV := source $(CURDIR)/env.sh &&
 setup:
 	@$(PYTHON) harness/setup_env.py --venv $(VENV)
 
+# LOCKSTEP=1: the deterministic mode (each cycle waits for its command), as the experiments.
+LOCKSTEP ?=
 demo: setup
-	@$(IN_ENV) python -m harness.demo
+	@$(IN_ENV) python -m harness.demo $(if $(LOCKSTEP),--clock lockstep)
 
 experiments: setup
 	@$(IN_ENV) python -m harness.experiments

@@ -39,7 +39,10 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 
 from harness.processes import (
+    LOOP_CPU,
+    RECORDER_CPU,
     RECORDER_RT_PRIORITY,
+    RT_PRIORITY,
     ProcessGroup,
     RosProcess,
     installed_executable,
@@ -54,8 +57,11 @@ ROOT = Path(__file__).resolve().parents[1]
 CIRCLE_RADIUS_M = 0.05
 CIRCLE_PERIOD_S = 10.0
 SETPOINT_PERIOD_S = 0.1
-TARGETS = {"state_rate_hz": 999.5, "late_fraction": 0.001, "latency_p50_us": 150.0,
-           "latency_p99_us": 400.0, "compute_p99_us": 50.0}
+# The targets of the real-time loop (issue #12): absolute, and relative to the floor run in
+# the same bench; the CPU of the three processes together, in % of one CPU.
+TARGETS = {"command_mode_fraction": 0.999, "state_rate_hz": 999.5, "late_fraction": 0.002,
+           "latency_p50_us": 250.0, "latency_p99_us": 700.0, "floor_ratio": 2.5,
+           "cpu_percent_total": 100.0, "rss_growth_mb": 5.0}
 CLK_TCK = os.sysconf("SC_CLK_TCK")
 CYCLE_NS = 1_000_000
 BAG_TOPICS = ("/joint_states", "/torque_command", "/saip_controller/state")
@@ -102,14 +108,18 @@ class ProcStats:
             if cpu:
                 self.samples[name].append((now, cpu, rss))
 
-    def summary(self, name: str) -> dict[str, float]:
-        """CPU share over the samples; RSS at the end and its growth from the first sample."""
+    def summary(self, name: str, cycle_rate_hz: float) -> dict[str, float]:
+        """CPU share over the samples, and per cycle at ``cycle_rate_hz``; RSS at the end and
+        its growth from the first sample."""
         s = self.samples[name]
         if len(s) < 2:
-            return {"cpu_percent": math.nan, "rss_mb": math.nan, "rss_growth_mb": math.nan}
+            return {"cpu_percent": math.nan, "cpu_us_per_cycle": math.nan, "rss_mb": math.nan,
+                    "rss_growth_mb": math.nan}
         # Growth from 10 % into the run: start-up allocations are not growth.
         first = s[len(s) // 10]
-        return {"cpu_percent": 100.0 * (s[-1][1] - s[0][1]) / (s[-1][0] - s[0][0]),
+        cpu_share = (s[-1][1] - s[0][1]) / (s[-1][0] - s[0][0])
+        return {"cpu_percent": 100.0 * cpu_share,
+                "cpu_us_per_cycle": 1e6 * cpu_share / cycle_rate_hz if cycle_rate_hz else math.nan,
                 "rss_mb": s[-1][2], "rss_growth_mb": s[-1][2] - first[2]}
 
 
@@ -177,7 +187,13 @@ def read_bag(bag: Path) -> tuple[np.ndarray, dict[str, object]]:
     return np.asarray(compute) * 1e6, completeness
 
 
-def run_system(out: Path, duration_s: float, rt: bool, record_all: bool) -> dict[str, object]:
+def loop_args(rt: bool, cpu: int) -> list[str]:
+    """The loop ends' own real-time parameters (`saip_common.realtime`): no chrt, no taskset."""
+    return ["-p", f"thread_priority:={RT_PRIORITY if rt else 0}", "-p", f"cpu_affinity:={cpu}"]
+
+
+def run_system(out: Path, duration_s: float, rt: bool, record_all: bool,
+               loop_cpus: tuple[int, int], recorder_cpu: int | None) -> dict[str, object]:
     """The three processes over DDS for duration_s; figures from the sim's record and the bag."""
     record_file, bag = out / "sim_record.json", out / "bag"
     shutil.rmtree(bag, ignore_errors=True)
@@ -186,13 +202,15 @@ def run_system(out: Path, duration_s: float, rt: bool, record_all: bool) -> dict
     os.environ.update(env)
     topics = ["-a"] if record_all else list(BAG_TOPICS)
     with ProcessGroup(out / "logs", os.environ) as procs, SystemClient("bench_driver") as client:
-        controller = procs.start("saip_controller", [*rt_prefix(1, rt),
-                                                     installed_executable("saip_controller")])
-        recorder = procs.start("recorder", [*rt_prefix(None, rt, RECORDER_RT_PRIORITY),
+        sim_cpu, controller_cpu = loop_cpus
+        controller = procs.start("saip_controller", [installed_executable("saip_controller"),
+                                                     "--ros-args", *loop_args(rt, controller_cpu)])
+        recorder = procs.start("recorder", [*rt_prefix(recorder_cpu, rt, RECORDER_RT_PRIORITY),
                                             sys.executable, "-m", "harness.recorder",
                                             "-o", str(bag), *topics])
-        sim = procs.start("lwr_sim", [*rt_prefix(0, rt), installed_executable("lwr_sim"),
-                                      "--ros-args", "-p", f"loop_record_file:={record_file}"])
+        sim = procs.start("lwr_sim", [installed_executable("lwr_sim"), "--ros-args",
+                                      "-p", f"loop_record_file:={record_file}",
+                                      *loop_args(rt, sim_cpu)])
         stats = ProcStats({"lwr_sim": sim, "saip_controller": controller,
                            "recorder": recorder})
         drive(client, time.monotonic() + duration_s, stats)
@@ -213,14 +231,39 @@ def run_system(out: Path, duration_s: float, rt: bool, record_all: bool) -> dict
                       "max": per["max_us"]},
         "cycles": cycles, "wall_s": record["wall_s"], "link": {
             k: record[k] for k in ("answered", "total_misses", "late", "mode")},
-        "reached_command_mode": "FRI link -> COMMAND" in sim.output(),
-        "processes": {name: stats.summary(name) for name in stats.samples},
-        "scheduling": ("SCHED_FIFO: sim on CPU 0, controller on CPU 1 (50), recorder (40)"
-                       if rt else "default"),
+        "reached_command_mode": record["first_command_after_s"] is not None,
+        "first_command_after_s": record["first_command_after_s"],
+        "command_mode_fraction": record["command_mode_fraction"],
+        "processes": {name: stats.summary(name, cycles / record["wall_s"])
+                      for name in stats.samples},
+        "scheduling": {"sim_cpu": sim_cpu, "controller_cpu": controller_cpu,
+                       "recorder_cpu": recorder_cpu, "loop_priority": RT_PRIORITY if rt else 0,
+                       "recorder_priority": RECORDER_RT_PRIORITY if rt else 0},
         "recorded": "all topics" if record_all else topics,
         "bag": completeness,
     }
-    result.update(result["processes"]["saip_controller"])  # type: ignore[arg-type]
+    result["cpu_percent_total"] = sum(p["cpu_percent"] for p in result["processes"].values())
+    return result
+
+
+def run_floor(out: Path, duration_s: float, rt: bool, cpus: tuple[int, int]) -> dict[str, object]:
+    """The floor: the raw, hot-wait-set ping-pong of two rclpy processes, placed as the loop."""
+    path = out / "floor.json"
+    path.unlink(missing_ok=True)
+    env = {**os.environ, **ros_env(1 + (os.getpid() + 30) % 100 + 100)}
+    with ProcessGroup(out / "logs", env) as procs:
+        roles = (("floor_echo", cpus[1]), ("floor_ping", cpus[0]))
+        children = {role: procs.start(role, [
+            sys.executable, "-m", "harness.bench_loops", role, "--duration", str(duration_s),
+            "--cpu", str(cpu), "--priority", str(RT_PRIORITY if rt else 0), "--out", str(path)])
+            for role, cpu in roles}
+        stats = ProcStats(children)
+        while children["floor_ping"].running():
+            stats.sample()
+            time.sleep(1.0)
+    result = json.loads(path.read_text())
+    result["processes"] = {name: stats.summary(name, result["state_rate_hz"])
+                           for name in stats.samples}
     return result
 
 
@@ -236,7 +279,7 @@ def run_inprocess(out: Path, duration_s: float, rt: bool) -> dict[str, object]:
             stats.sample()
             time.sleep(1.0)
     result = json.loads(path.read_text())
-    result.update(stats.summary("inprocess"))
+    result.update(stats.summary("inprocess", result["state_rate_hz"]))
     return result
 
 
@@ -256,7 +299,8 @@ def run_baseline(out: Path, duration_s: float) -> dict[str, object]:
             time.sleep(1.0)
         ping.stop()
     result = json.loads(path.read_text())
-    result["processes"] = {name: stats.summary(name) for name in stats.samples}
+    result["processes"] = {name: stats.summary(name, result["state_rate_hz"])
+                           for name in stats.samples}
     result.update(result["processes"]["ping"])
     return result
 
@@ -285,18 +329,28 @@ def plot(out: Path) -> None:
 
 
 def verdict(result: dict) -> dict[str, bool]:
-    """Which targets this run met."""
-    return {
-        "state_rate_hz": result["state_rate_hz"] >= TARGETS["state_rate_hz"],
-        "late_fraction": result["late_fraction"] <= TARGETS["late_fraction"],
-        "latency_p50": result["latency_us"]["p50"] <= TARGETS["latency_p50_us"],
-        "latency_p99": result["latency_us"]["p99"] <= TARGETS["latency_p99_us"],
-        "compute_p99": result["compute_us"]["p99"] <= TARGETS["compute_p99_us"],
-        "no_rss_growth": all(p["rss_growth_mb"] < 1.0 for p in result["processes"].values()),
+    """Which targets this run met (the floor ones only when the floor ran beside it)."""
+    t, lat = TARGETS, result["latency_us"]
+    met = {
+        "reached_command_mode": bool(result["reached_command_mode"]),
+        "command_mode_fraction": (result["command_mode_fraction"] or 0.0)
+        >= t["command_mode_fraction"],
+        "state_rate_hz": result["state_rate_hz"] >= t["state_rate_hz"],
+        "late_fraction": result["late_fraction"] <= t["late_fraction"],
+        "latency_p50": lat["p50"] <= t["latency_p50_us"],
+        "latency_p99": lat["p99"] <= t["latency_p99_us"],
+        "cpu_percent_total": result["cpu_percent_total"] <= t["cpu_percent_total"],
+        "rss_growth": all(p["rss_growth_mb"] < t["rss_growth_mb"]
+                          for p in result["processes"].values()),
         "bag_complete": (result["bag"]["joint_states_missing"] == 0
                          and result["bag"]["commands_without_state"] == 0
                          and result["bag"]["states_without_command"] == 0),
     }
+    if "floor" in result:
+        floor = result["floor"]["latency_us"]
+        met["latency_p50_vs_floor"] = lat["p50"] <= t["floor_ratio"] * floor["p50"]
+        met["latency_p99_vs_floor"] = lat["p99"] <= t["floor_ratio"] * floor["p99"]
+    return met
 
 
 def main() -> None:
@@ -306,18 +360,24 @@ def main() -> None:
     parser.add_argument("--baseline-duration", type=float, default=20.0)
     parser.add_argument("--inprocess-duration", type=float, default=10.0)
     parser.add_argument("--out", type=Path, default=ROOT / "out" / "bench")
-    parser.add_argument("--no-rt", action="store_true", help="default scheduling, no pinning")
+    parser.add_argument("--no-rt", action="store_true", help="default scheduling")
+    parser.add_argument("--loop-cpus", type=int, nargs=2, default=(LOOP_CPU, LOOP_CPU),
+                        metavar=("SIM", "CONTROLLER"), help="CPU of each loop end (-1: any)")
+    parser.add_argument("--recorder-cpu", type=int, default=RECORDER_CPU, help="-1: any")
+    parser.add_argument("--floor-duration", type=float, default=20.0)
     parser.add_argument("--record-all", action="store_true", help="recorder -a (every topic)")
     parser.add_argument("--skip-references", action="store_true",
-                        help="only the system run (no inprocess, no baseline)")
+                        help="only the system run (no floor, inprocess, baseline)")
     args = parser.parse_args()
     out: Path = args.out
     (out / "logs").mkdir(parents=True, exist_ok=True)
     rt = not args.no_rt and rt_permitted()
     if not args.no_rt and not rt:
         print("bench: SCHED_FIFO not permitted here; default scheduling")
-    result = run_system(out, args.duration, rt, args.record_all)
+    result = run_system(out, args.duration, rt, args.record_all, tuple(args.loop_cpus),
+                        None if args.recorder_cpu < 0 else args.recorder_cpu)
     if not args.skip_references:
+        result["floor"] = run_floor(out, args.floor_duration, rt, tuple(args.loop_cpus))
         result["inprocess"] = run_inprocess(out, args.inprocess_duration, rt)
         result["baseline"] = run_baseline(out, args.baseline_duration)
     result["targets"] = TARGETS

@@ -1,14 +1,18 @@
-"""The two reference loops of ``make bench``: the in-process floor and the naive rclpy baseline.
+"""The reference loops of ``make bench``: the DDS floor, in-process, and the naive baseline.
 
+- ``floor_ping`` / ``floor_echo``: the best two-process rclpy loop on this machine (raw
+  take and publish, hot wait sets, real-time settings as the nodes'): the floor the system's
+  latency is judged against.
 - ``inprocess``: MuJoCo world step + SAIP step in one process, paced at 1 kHz: what the loop
-  costs without any middleware (the floor).
+  costs without any middleware.
 - ``ping`` / ``pong``: the naive two-process rclpy loop measured before any project code
   (shared/notes/ros2-jazzy-from-pypi.md): a SingleThreadedExecutor with a 1 kHz
   ``create_timer`` publishing ``sensor_msgs/JointState``; the other side answers each with a
   ``Float64MultiArray`` (Pinocchio terms computed in the callback). ``ping`` writes its
   figures as JSON when stopped (SIGINT/SIGTERM).
 
-Usage: ``python -m harness.bench_loops (inprocess|ping|pong) [--out FILE] [--duration S]``.
+Usage: ``python -m harness.bench_loops (inprocess|ping|pong|floor_ping|floor_echo) [--out FILE]
+[--duration S] [--cpu N]``.
 """
 
 from __future__ import annotations
@@ -34,6 +38,9 @@ from lwr_sim.loop_record import Histogram
 from lwr_sim.scene import Scene
 from lwr_sim.sim_parameters import SimParameters
 from lwr_sim.world import World
+from saip_common.cdr import JointStateEncoder
+from saip_common.hot_loop import CYCLE_QOS, PUBLISH_QOS, HotSubscription, tune_process
+from saip_common.realtime import RealtimeParameters, apply_realtime
 from saip_controller.core import RobotModel, SaipController, SaipParameters, SaipTarget
 
 PING, PONG = "bench_ping", "bench_pong"
@@ -151,6 +158,60 @@ class Pong(Node):
                                                   *tau.tolist()]))
 
 
+def floor_role(role: str, out: Path | None, duration_s: float, cpu: int, priority: int) -> None:
+    """The best loop this machine gives two rclpy processes: a 7-joint JointState and its
+    answer, taken and published raw from hot wait sets at both ends, each end with the loop
+    nodes' real-time settings (SCHED_FIFO where permitted, on ``cpu``). ``floor_ping`` paces
+    it at 1 kHz on absolute deadlines and measures every round trip."""
+    rclpy.init()
+    node = Node(f"bench_{role}")
+    apply_realtime(RealtimeParameters(thread_priority=priority, cpu_affinity=cpu,
+                                      lock_memory=False))
+    tune_process()
+    names = [f"j{i}" for i in range(7)]
+    encoder = JointStateEncoder(names)
+    ping = role == "floor_ping"
+    pub = node.create_publisher(JointState, PING if ping else PONG, PUBLISH_QOS)
+    sub = HotSubscription(node, JointState, PONG if ping else PING, CYCLE_QOS, raw=True)
+    try:
+        if not ping:
+            end = time.monotonic() + duration_s + 30.0  # the ping's discovery wait included
+            while time.monotonic() < end and rclpy.ok():
+                raw = sub.take(0.1)
+                if raw is not None:
+                    pub.publish(raw)
+            return
+        wait = time.monotonic() + 30.0
+        while pub.get_subscription_count() == 0 and time.monotonic() < wait:
+            time.sleep(0.05)
+        time.sleep(1.0)  # the answering side's publisher matched too
+        zeros = np.zeros(7)
+        latency, cycles, late = Histogram(), 0, 0
+        start = time.monotonic()
+        slot = start + CYCLE_S
+        while (now := time.monotonic()) - start < duration_s:
+            if slot > now:
+                time.sleep(slot - now)
+            t0 = time.monotonic()
+            pub.publish(encoder.encode(0, cycles, zeros, zeros, zeros))
+            answered = sub.take(0.05) is not None
+            t1 = time.monotonic()
+            cycles += 1
+            if answered:
+                latency.add((t1 - t0) * 1e6)
+            late += (not answered) or t1 - slot > CYCLE_S
+            slot += CYCLE_S
+            if slot < t1:  # overran: the next slot after now, no burst
+                slot = t1 + CYCLE_S - (t1 - start) % CYCLE_S
+        if out is not None:
+            out.write_text(json.dumps(summary(latency, Histogram(), cycles,
+                                              time.monotonic() - start, late)))
+    finally:
+        sub.destroy()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
 def spin_role(role: str, out: Path | None) -> None:
     """Spin ping or pong until SIGINT/SIGTERM; ping then writes its figures to out."""
     stop = threading.Event()
@@ -176,11 +237,18 @@ def spin_role(role: str, out: Path | None) -> None:
 def main() -> None:
     """Command line: see the module docstring."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("role", choices=("inprocess", "ping", "pong"))
+    parser.add_argument("role", choices=("inprocess", "ping", "pong", "floor_ping",
+                                         "floor_echo"))
     parser.add_argument("--out", type=Path)
-    parser.add_argument("--duration", type=float, default=10.0, help="inprocess only [s]")
+    parser.add_argument("--duration", type=float, default=10.0,
+                        help="inprocess and floor only [s]")
+    parser.add_argument("--cpu", type=int, default=-1, help="floor only: CPU (-1: any)")
+    parser.add_argument("--priority", type=int, default=50,
+                        help="floor only: SCHED_FIFO priority (0: normal scheduler)")
     args = parser.parse_args()
-    if args.role == "inprocess":
+    if args.role.startswith("floor"):
+        floor_role(args.role, args.out, args.duration, args.cpu, args.priority)
+    elif args.role == "inprocess":
         result = json.dumps(inprocess(args.duration))
         if args.out:
             args.out.write_text(result)

@@ -5,10 +5,11 @@ is driven through topics and parameter services only (reach, collide with the ph
 E_max live, return); the recorder writes the bag. From the bag come ``summary.json``, the
 plots and a picture of the collision, all in ``out/demo/``.
 
-Usage: ``python -m harness.demo [--clock lockstep|realtime] [--scenario FILE] [--out DIR]``.
+Usage: ``python -m harness.demo [--clock realtime|lockstep] [--scenario FILE] [--out DIR]``.
 
-The default is lockstep: on a 2-core machine the real-time 1 kHz loop over DDS does not yet
-hold the FRI link in command mode (docs/performance.md), and a braked arm shows nothing.
+The default is real time, the loop paced by the wall clock as with a real arm (its figures in
+``summary.json``'s ``loop``); ``--clock lockstep`` (``make demo LOCKSTEP=1``) is the
+deterministic mode of the experiments and tests.
 """
 
 from __future__ import annotations
@@ -30,6 +31,19 @@ from harness.scenario import Scenario, load_scenario
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def loop_figures(record: dict) -> dict[str, object]:
+    """The real-time loop as lwr_sim recorded every cycle of it (`lwr_sim.loop_record`)."""
+    latency = record["latency"]
+    return {
+        "command_mode_fraction": record["command_mode_fraction"],
+        "first_command_after_s": record["first_command_after_s"],
+        "latency_p50_us": latency["p50_us"], "latency_p99_us": latency["p99_us"],
+        "latency_max_us": latency["max_us"], "cycles": record["cycles"],
+        "missed_cycles": record["total_misses"], "late_commands": record["late"],
+        "state_rate_hz": record["cycles"] / record["wall_s"] if record["wall_s"] else 0.0,
+    }
+
+
 def report(result: RunResult, scenario: Scenario) -> dict[str, object]:
     """summary.json, plots and pictures of a finished run; returns the summary."""
     out = result.out_dir
@@ -41,6 +55,8 @@ def report(result: RunResult, scenario: Scenario) -> dict[str, object]:
         "parameters": {"lwr_sim": dict(scenario.sim), "saip_controller": dict(scenario.controller)},
         **run_summary(series, result.event_cycles),
     }
+    if result.loop_record is not None and result.loop_record.exists():
+        summary["loop"] = loop_figures(json.loads(result.loop_record.read_text()))
     plots = standard_plots(series, result.event_cycles, out)
     pictures = []
     world = world_of(scenario) if scenario.render_at else None
@@ -59,7 +75,7 @@ def report(result: RunResult, scenario: Scenario) -> dict[str, object]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--clock", choices=("lockstep", "realtime"), default="lockstep")
+    parser.add_argument("--clock", choices=("lockstep", "realtime"), default="realtime")
     parser.add_argument("--scenario", type=Path, default=ROOT / "config" / "demo.yaml")
     parser.add_argument("--out", type=Path, default=ROOT / "out" / "demo")
     args = parser.parse_args(argv)
@@ -73,6 +89,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"demo: {exc}", file=sys.stderr)
         return 1
     summary = report(result, scenario)
+    if "loop" in summary:
+        loop = summary["loop"]
+        print(f"  loop: command mode {loop['command_mode_fraction']:.4f} of the cycles, latency "
+              f"p50 {loop['latency_p50_us']:.0f} / p99 {loop['latency_p99_us']:.0f} µs, "
+              f"{loop['missed_cycles']} missed cycles")
     keys = ("energy_total_peak_j", "e_max_at_peak_j", "power_manipulator_peak_w",
             "p_max_at_peak_w", "contact_force_peak_n", "phantom_energy_j")
     for key in keys:

@@ -28,6 +28,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from harness.processes import (
     INSTALL,
+    LOOP_CPU,
+    RECORDER_CPU,
     RECORDER_RT_PRIORITY,
     ProcessGroup,
     WaitTimeoutError,
@@ -90,10 +92,35 @@ class RunResult:
     wall_time_s: float
     event_cycles: list[tuple[str, int]] = field(default_factory=list)
     logs: dict[str, Path] = field(default_factory=dict)
+    loop_record: Path | None = None  # realtime: lwr_sim's record of every cycle
 
 
-def stamp_ns(msg: JointState | SaipState) -> int:
+# The simulator's decimated topics, published every cycle in lockstep runs.
+EVERY_CYCLE_TOPICS = ("clock_decimation", "tool_pose_decimation", "contacts_decimation")
+
+
+def stamp_ns(msg: JointState | SaipState | LinkStatus) -> int:
     return msg.header.stamp.sec * NS + msg.header.stamp.nanosec
+
+
+def node_args(scenario: Scenario, clock_mode: str, loop_record: Path | None = None
+              ) -> tuple[list[str], list[str]]:
+    """``--ros-args ...`` of the simulator and the controller for a run in ``clock_mode``;
+    lwr_sim records every real-time cycle to ``loop_record`` (latency, command mode, misses)."""
+    sim_args = [*scenario.ros_args("lwr_sim"), "-p", f"clock_mode:={clock_mode}"]
+    if loop_record is not None:
+        sim_args += ["-p", f"loop_record_file:={loop_record}"]
+    controller_args = scenario.ros_args("saip_controller")
+    if clock_mode == "lockstep":  # every cycle of every topic, as the offline runner records
+        sim_args += [arg for name in EVERY_CYCLE_TOPICS if name not in scenario.sim
+                     for arg in ("-p", f"{name}:=1")]
+        # a lockstep loop runs flat out: under SCHED_FIFO it would crowd out the recorder
+        controller_args += ["-p", "thread_priority:=0"]
+    else:  # both loop ends on one CPU (docs/performance.md)
+        for args, node in ((sim_args, "lwr_sim"), (controller_args, "saip_controller")):
+            if "cpu_affinity" not in (scenario.sim if node == "lwr_sim" else scenario.controller):
+                args += ["-p", f"cpu_affinity:={LOOP_CPU}"]
+    return sim_args, controller_args
 
 
 def run_scenario(
@@ -108,22 +135,22 @@ def run_scenario(
     bag = out_dir / "bag"
     if bag.exists():
         raise FileExistsError(f"{bag} exists: remove it or choose another output")
-    sim_args = [*scenario.ros_args("lwr_sim"), "-p", f"clock_mode:={clock_mode}"]
-    # Real time: the two loop ends under SCHED_FIFO, a core each, the recorder just below
-    # them, where permitted (as `make bench`); lockstep needs no such help.
+    loop_record = out_dir / "loop_record.json" if clock_mode == "realtime" else None
+    sim_args, controller_args = node_args(scenario, clock_mode, loop_record)
+    # Real time: the recorder under SCHED_FIFO just below the loop ends, on the other CPU,
+    # where permitted (as `make bench`); the loop ends place themselves (node parameters).
     rt = clock_mode == "realtime" and rt_permitted()
     started = time.monotonic()
     with ProcessGroup(logs) as procs, SystemClient() as client:
-        sim = procs.start("lwr_sim", [*rt_prefix(0, rt),
-                                      installed_executable("lwr_sim", install=install), *sim_args])
+        sim = procs.start("lwr_sim", [installed_executable("lwr_sim", install=install),
+                                      *sim_args])
         control = _SimControl(client)
         if clock_mode == "lockstep":  # unanswered, it waits lockstep_timeout per cycle: hold
             control.pause(True)       # it before it can pass an event unseen
-        ctl = procs.start("saip_controller", [*rt_prefix(1, rt),
-                                              installed_executable("saip_controller",
+        ctl = procs.start("saip_controller", [installed_executable("saip_controller",
                                                                    install=install),
-                                              *scenario.ros_args("saip_controller")])
-        recorder = procs.start("recorder", [*rt_prefix(None, rt, RECORDER_RT_PRIORITY),
+                                              *controller_args])
+        recorder = procs.start("recorder", [*rt_prefix(RECORDER_CPU, rt, RECORDER_RT_PRIORITY),
                                             sys.executable, "-m", "harness.recorder",
                                             "-o", str(bag), *scenario.record])
         for topic in scenario.record:
@@ -134,11 +161,14 @@ def run_scenario(
         wait_until(lambda: any(info.node_name == "saip_controller" for info in
                                client.node.get_subscriptions_info_by_topic("/joint_states")),
                    "saip_controller subscribed to /joint_states", 60.0)
-        joints = client.collect(JointState, "/joint_states")
-        states = client.collect(SaipState, f"{CONTROLLER}/state")
         link = client.collect(LinkStatus, "/lwr_sim/link_status")
         tool = client.collect(PoseStamped, "/lwr_sim/tool_pose")
-        driver = _Driver(client, control, joints, states, tool, clock_mode == "lockstep")
+        if clock_mode == "lockstep":  # every cycle, to stop at exact ones
+            clock = client.collect(JointState, "/joint_states")
+            states: Collector | None = client.collect(SaipState, f"{CONTROLLER}/state")
+        else:  # no reader of the 1 kHz topics beside the recorder: each one costs the loop
+            clock, states = link, None
+        driver = _Driver(client, control, clock, states, tool, clock_mode == "lockstep")
         in_command = lambda: any(s.mode == LinkStatus.MODE_COMMAND  # noqa: E731
                                  for s in link.snapshot())
         if driver.lockstep:  # step into command mode
@@ -159,7 +189,7 @@ def run_scenario(
             if not proc.running():
                 raise RuntimeError(f"{proc.name} died during the run:\n{proc.output()}")
     return RunResult(scenario, out_dir, bag, clock_mode, time.monotonic() - started,
-                     event_cycles, {p.name: p.log_path for p in procs.processes})
+                     event_cycles, {p.name: p.log_path for p in procs.processes}, loop_record)
 
 
 class _SimControl:
@@ -187,10 +217,10 @@ class _SimControl:
 class _Driver:
     """Applies a scenario's events and references as simulated time passes."""
 
-    def __init__(self, client: SystemClient, control: _SimControl, joints: Collector,
-                 states: Collector, tool: Collector, lockstep: bool) -> None:
+    def __init__(self, client: SystemClient, control: _SimControl, clock: Collector,
+                 states: Collector | None, tool: Collector, lockstep: bool) -> None:
         self.client = client
-        self.joints = joints
+        self.clock = clock  # stamped messages of the simulator: simulated time
         self.states = states
         self.tool = tool
         self.lockstep = lockstep
@@ -199,12 +229,12 @@ class _Driver:
 
     def step_one(self) -> None:
         """One cycle of the paused simulator; returns once its state is in."""
-        count = len(self.joints)
+        count = len(self.clock)
         self.control.step()
-        wait_until(lambda: len(self.joints) > count, "one stepped cycle", 60.0, POLL_S)
+        wait_until(lambda: len(self.clock) > count, "one stepped cycle", 60.0, POLL_S)
 
     def now_ns(self) -> int:
-        last = self.joints.snapshot()[-1:]
+        last = self.clock.snapshot()[-1:]
         return stamp_ns(last[0]) if last else 0
 
     def run(self, scenario: Scenario, on_progress: Callable[[str], None]) -> list[tuple[str, int]]:
@@ -240,7 +270,8 @@ class _Driver:
                 self._unpause()
             wait_until(lambda: self.now_ns() >= target_ns, f"simulated time {target_ns / NS:g} s",
                        timeout, POLL_S)
-        if not (exact and self.lockstep):
+        states = self.states  # collected in lockstep only
+        if not (exact and self.lockstep) or states is None:
             return self.now_ns() // period_ns
         self.control.paused = True  # armed by _unpause, the simulator stopped at this cycle
         time.sleep(DELIVERY_WAIT_S)  # the last states in flight land
@@ -251,8 +282,7 @@ class _Driver:
         # cycle early, and a pose event keeps this cycle's orientation. The harness' collector
         # can miss one sample under load; then the newest state received stands in.
         try:
-            wait_until(lambda: any(stamp_ns(m) >= target_ns
-                                   for m in self.states.snapshot()[-20:]),
+            wait_until(lambda: any(stamp_ns(m) >= target_ns for m in states.snapshot()[-20:]),
                        "the controller's state", ANSWER_WAIT_S, POLL_S)
         except WaitTimeoutError:
             print(f"runner: no ~/state of the cycle before the event at {target_ns / NS:g} s "
@@ -301,10 +331,11 @@ class _Driver:
         self.client.publish(JointTrajectory, f"{CONTROLLER}/target_joints", msg)
 
 
-def _current_quat(states: Collector, tool: Collector) -> tuple[float, float, float, float]:
+def _current_quat(states: Collector | None,
+                  tool: Collector) -> tuple[float, float, float, float]:
     """The tool's orientation now: a pose event without one keeps it. From the controller's
-    ~/state, or from the simulator's tool pose if the harness has received no state yet."""
-    recent = states.snapshot()[-20:]
+    ~/state (lockstep), or from the simulator's tool pose."""
+    recent = states.snapshot()[-20:] if states is not None else []
     if recent:
         o = max(recent, key=stamp_ns).tool_pose.orientation
     else:

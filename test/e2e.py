@@ -29,6 +29,10 @@ SIM = "/lwr_sim"
 EFFORT_LIMITS = np.array(pin.buildModelFromUrdf(str(urdf_path())).effortLimit)
 
 
+# Lockstep runs flat out: a SCHED_FIFO controller would crowd out the recorder and the test.
+LOCKSTEP_CONTROLLER = ("thread_priority:=0",)
+
+
 def ros_args(*overrides: str, remaps: Sequence[str] = ()) -> list[str]:
     """``--ros-args -p name:=value ... -r from:=to ...``."""
     args = ["--ros-args"]
@@ -57,7 +61,8 @@ class System:
     def start_controller(self) -> RosProcess:
         """Start (or restart) the controller process."""
         return self.procs.start("saip_controller", [installed_executable("saip_controller"),
-                                                    *ros_args(*self.controller_args)])
+                                                    *ros_args(*LOCKSTEP_CONTROLLER,
+                                                              *self.controller_args)])
 
     def start_sim(self) -> RosProcess:
         """Start (or restart) the simulator process, lockstep unless overridden."""

@@ -156,6 +156,51 @@ class LinkStatus:
 _DROP_LEVELS = {"UNACCEPTABLE": Quality.UNACCEPTABLE, "BAD": Quality.BAD}
 
 
+class LatencyWindow:
+    """The last ``size`` cycles' in-time flags and latencies, with running sums.
+
+    Why: the quality is judged every cycle; a pass of numpy over the window each time cost
+    the simulator's cycle more than its physics (docs/performance.md). Sums are kept in
+    integer nanoseconds, so they never drift however long the run.
+    """
+
+    def __init__(self, size: int) -> None:
+        self.size = size
+        self.in_time = [False] * size
+        self.answered = 0  # in-time flags set
+        self.latency = [math.nan] * size  # [s], NaN where a cycle has none (yet)
+        self._latency_ns: list[int | None] = [None] * size
+        self._n = self._sum_ns = self._square_ns = 0
+
+    def set_in_time(self, slot: int, in_time: bool) -> None:
+        self.answered += in_time - self.in_time[slot]
+        self.in_time[slot] = in_time
+
+    def set_latency(self, slot: int, latency: float) -> None:
+        """Latency [s] of a slot's cycle; NaN clears it."""
+        old = self._latency_ns[slot]
+        if old is not None:
+            self._n, self._sum_ns, self._square_ns = (self._n - 1, self._sum_ns - old,
+                                                      self._square_ns - old * old)
+        new = None if math.isnan(latency) else round(latency * 1e9)
+        if new is not None:
+            self._n, self._sum_ns, self._square_ns = (self._n + 1, self._sum_ns + new,
+                                                      self._square_ns + new * new)
+        self._latency_ns[slot] = new
+        self.latency[slot] = latency
+
+    def mean_and_jitter(self) -> tuple[float, float]:
+        """Mean and standard deviation [s] of the window's latencies; inf if it has none."""
+        n = self._n
+        if n == 0:
+            return math.inf, math.inf
+        variance_ns2 = (n * self._square_ns - self._sum_ns * self._sum_ns) / (n * n)
+        return self._sum_ns / n * 1e-9, math.sqrt(max(variance_ns2, 0.0)) * 1e-9
+
+    def finite_latencies(self) -> NDArray[np.float64]:
+        return np.array([v for v in self.latency if not math.isnan(v)])
+
+
 class FriLink:
     """The KRC side of the FRI link for one robot.
 
@@ -174,8 +219,7 @@ class FriLink:
         self._upper = np.asarray(limits.upper, dtype=float)
         self._drop_level = _DROP_LEVELS[params.quality_drop_level]
         window = params.quality_window
-        self._in_time = np.zeros(window, dtype=bool)
-        self._latency = np.full(window, np.nan)
+        self._window = LatencyWindow(window)
         self._mode = Mode.MONITOR
         self._reason = StopReason.STARTUP
         self._last_fault = ""
@@ -206,7 +250,7 @@ class FriLink:
         self._pending = stamp
         self._answer = None
         self._sent[stamp] = (self._cycle, now)
-        while len(self._sent) > len(self._in_time):
+        while len(self._sent) > self._window.size:
             del self._sent[next(iter(self._sent))]
 
     def on_command(self, stamp: Hashable, tau: Sequence[float] | NDArray[np.float64],
@@ -225,14 +269,14 @@ class FriLink:
         self.last_latency = latency
         if stamp != self._pending:
             self._counts["late"] += 1
-            if self._cycle - cycle < len(self._in_time):  # its slot is not reused yet
-                self._latency[cycle % len(self._in_time)] = latency
+            if self._cycle - cycle < self._window.size:  # its slot is not reused yet
+                self._window.set_latency(cycle % self._window.size, latency)
             return CommandVerdict.LATE
         if self._answer is not None:
             self._counts["duplicates"] += 1
             return CommandVerdict.DUPLICATE
         self._answer = tau_array.copy()
-        self._latency[cycle % len(self._in_time)] = latency
+        self._window.set_latency(cycle % self._window.size, latency)
         return CommandVerdict.ACCEPTED
 
     def tick(self, now: float, q: NDArray[np.float64] | None = None,
@@ -287,15 +331,16 @@ class FriLink:
 
     def status(self) -> LinkStatus:
         """Statistics of the last ``quality_window`` cycles and the running counters."""
-        latencies = self._latency[np.isfinite(self._latency)]
+        latencies = self._window.finite_latencies()
         if latencies.size:
             p50, p99 = (float(v) for v in np.percentile(latencies, [50.0, 99.0]))
-            lat_max, lat_mean = float(latencies.max()), float(latencies.mean())
+            lat_max = float(latencies.max())
         else:
-            p50 = p99 = lat_max = lat_mean = math.inf
+            p50 = p99 = lat_max = math.inf
+        lat_mean, jitter = self._window.mean_and_jitter()
         answer_rate = self._answer_rate()
-        seen = min(self._cycle, len(self._in_time))
-        misses_in_window = seen - int(self._in_time.sum())
+        seen = min(self._cycle, self._window.size)
+        misses_in_window = seen - self._window.answered
         c = self._counts
         return LinkStatus(
             mode=self._mode, quality=self._quality, reason=self._reason,
@@ -305,18 +350,18 @@ class FriLink:
             unknown_stamps=c["unknown_stamps"], rejected=c["rejected"],
             saturated=c["saturated"], faults=c["faults"], answer_rate=answer_rate,
             miss_rate=misses_in_window / seen if seen else 0.0, latency_mean=lat_mean,
-            latency_p50=p50, latency_p99=p99, latency_max=lat_max, jitter=self._jitter())
+            latency_p50=p50, latency_p99=p99, latency_max=lat_max, jitter=jitter)
 
     def _close_cycle(self) -> bool:
         """Record whether this cycle's state was answered in time; update the miss counters.
 
         A cycle in which no state was sent (the first ``tick``) is neither answered nor missed.
         """
-        slot = self._cycle % len(self._in_time)
+        slot = self._cycle % self._window.size
         answered = self._pending is not None and self._answer is not None
-        self._in_time[slot] = answered
+        self._window.set_in_time(slot, answered)
         if not answered:
-            self._latency[slot] = np.nan  # a late answer may still fill it in
+            self._window.set_latency(slot, math.nan)  # a late answer may still fill it in
         if answered:
             self._counts["answered"] += 1
             self._counts["consecutive_misses"] = 0
@@ -327,19 +372,15 @@ class FriLink:
 
     def _answer_rate(self) -> float:
         """In-time answers over the full window: unseen start-up cycles count as unanswered."""
-        return float(self._in_time.sum()) / len(self._in_time)
-
-    def _jitter(self) -> float:
-        latencies = self._latency[np.isfinite(self._latency)]
-        return float(latencies.std()) if latencies.size else math.inf
+        return self._window.answered / self._window.size
 
     def _compute_quality(self) -> Quality:
-        latencies = self._latency[np.isfinite(self._latency)]
-        if not latencies.size:
+        mean, std = self._window.mean_and_jitter()
+        if math.isinf(mean):
             return Quality.UNACCEPTABLE
         rate = self._answer_rate()
-        latency = float(latencies.mean()) / self._p.cycle_time
-        jitter = float(latencies.std()) / self._p.cycle_time
+        latency = mean / self._p.cycle_time
+        jitter = std / self._p.cycle_time
         p = self._p
         for level, min_rate, max_latency, max_jitter in (
             (Quality.PERFECT, p.answer_rate_perfect, p.latency_perfect, p.jitter_perfect),
@@ -356,9 +397,9 @@ class FriLink:
         if not self._p.limit_monitoring or qd is None:
             return None
         qd = np.asarray(qd, dtype=float)
-        too_fast = np.flatnonzero(np.abs(qd) > self._velocity)
-        if too_fast.size:
-            i = int(too_fast[0])
+        too_fast = np.abs(qd) > self._velocity
+        if too_fast.any():
+            i = int(too_fast.argmax())  # the first one
             return (StopReason.VELOCITY_LIMIT,
                     f"{self._limits.names[i]} at {qd[i]:.3f} rad/s, limit "
                     f"{self._velocity[i]:.3f} rad/s")
@@ -366,9 +407,8 @@ class FriLink:
             return None
         q = np.asarray(q, dtype=float)
         outward = ((q > self._upper) & (qd > 0.0)) | ((q < self._lower) & (qd < 0.0))
-        beyond = np.flatnonzero(outward)
-        if beyond.size:
-            i = int(beyond[0])
+        if outward.any():
+            i = int(outward.argmax())
             return (StopReason.POSITION_LIMIT,
                     f"{self._limits.names[i]} at {q[i]:.4f} rad moving out of "
                     f"[{self._lower[i]:.4f}, {self._upper[i]:.4f}] rad")

@@ -65,6 +65,24 @@ class LoopRecord:
         self._second_start = 0.0
         self._second_jitter = 0.0
         self._second_latency = 0.0
+        self.cycles_since_command = 0  # cycles closed since the link first entered COMMAND
+        self.command_cycles = 0  # of which in COMMAND
+        self.first_command_s: float | None = None  # wall time of that entry [s]
+
+    def cycle_closed(self, in_command: bool, now_s: float) -> None:
+        """The link closed a cycle in COMMAND mode or not (counted from the first entry)."""
+        if in_command and self.first_command_s is None:
+            self.first_command_s = now_s
+        if self.first_command_s is not None:
+            self.cycles_since_command += 1
+            self.command_cycles += in_command
+
+    @property
+    def command_mode_fraction(self) -> float:
+        """Share of the cycles in COMMAND since the first entry; NaN if it never entered."""
+        if not self.cycles_since_command:
+            return math.nan
+        return self.command_cycles / self.cycles_since_command
 
     def state_sent(self, now_s: float) -> None:
         """A state went out at now_s [s]."""
@@ -97,6 +115,11 @@ class LoopRecord:
         """The record and the link's counters as JSON."""
         data = {
             "cycle_us": self.cycle_us, "wall_s": self.wall_s, **counters,
+            "command_mode_fraction": self.command_mode_fraction,
+            "command_cycles": self.command_cycles,
+            "cycles_since_command": self.cycles_since_command,
+            "first_command_after_s": (None if self.first_command_s is None or self._first is None
+                                      else self.first_command_s - self._first),
             "latency": self.latency.to_dict(), "period": self.period.to_dict(),
             "seconds": {"t_s": [s[0] for s in self.seconds],
                         "period_jitter_max_us": [s[1] for s in self.seconds],

@@ -11,7 +11,8 @@ period drifts):
    controller echoes in its ``torque_command``;
 4. the cycle thread takes commands itself until the cycle's deadline (`HotSubscription`);
    once the answer is in (or at the deadline) it publishes the cycle's auxiliary topics
-   (``/clock``, link status, tool pose, contacts), so they never delay a command.
+   (``/clock``, link status, tool pose, contacts, each every ``*_decimation`` cycles), so they
+   never delay a command.
 
 Services and parameters run on an executor in a background thread (docs/performance.md).
 
@@ -25,7 +26,6 @@ from __future__ import annotations
 
 import threading
 import time
-from array import array
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -41,9 +41,11 @@ from std_srvs.srv import SetBool, Trigger
 from lwr_sim.description import BASE_FRAME
 from lwr_sim.fri import CommandVerdict, FriLink, Mode
 from lwr_sim.loop_record import LoopRecord
+from lwr_sim.peak_window import PeakWindow
 from lwr_sim.scene import Pose, Scene, SceneError, load_scene
 from lwr_sim.sim_parameters import SCHEMA, SimParameters
-from lwr_sim.world import StepResult, World, WorldError
+from lwr_sim.world import JointSample, StepResult, World, WorldError
+from saip_common.cdr import CdrError, JointStateEncoder, TorqueCommandDecoder, TorqueCommandView
 from saip_common.hot_loop import CYCLE_QOS, PUBLISH_QOS, GcPacer, HotSubscription, run_cycle_node
 from saip_common.ros import ParameterBinding
 from saip_msgs.msg import ContactStatus, LinkStatus, TorqueCommand
@@ -53,10 +55,9 @@ NODE_NAME = "lwr_sim"
 NS_PER_S = 1_000_000_000
 
 
-def stamp_of(cycle: int, cycle_ns: int) -> Time:
-    """Simulation time of a cycle as a message stamp; exact integer nanoseconds."""
-    sec, nanosec = divmod(cycle * cycle_ns, NS_PER_S)
-    return Time(sec=sec, nanosec=nanosec)
+def stamp_of(cycle: int, cycle_ns: int) -> tuple[int, int]:
+    """Simulation time of a cycle as a stamp (sec, nanosec); exact integer nanoseconds."""
+    return divmod(cycle * cycle_ns, NS_PER_S)
 
 
 class LwrSimNode(Node):
@@ -68,10 +69,11 @@ class LwrSimNode(Node):
         p: SimParameters = self._params.current
         scene = load_scene(p.scene_file) if p.scene_file else Scene()
         self._world = World(p, scene)
-        self._names = self._world.joint_names
+        self._names = tuple(self._world.joint_names)
         self._index = {name: i for i, name in enumerate(self._names)}
+        self._nan_command = np.full(len(self._names), np.nan)
         self._cycle_ns = round(p.cycle_time * NS_PER_S)
-        self._lockstep = p.clock_mode == "lockstep"
+        self.lockstep = p.clock_mode == "lockstep"
         self._lock = threading.Lock()  # FriLink and World: cycle thread vs service callbacks
         self._running = threading.Event()
         self._running.set()
@@ -91,20 +93,19 @@ class LwrSimNode(Node):
             WrenchStamped, "~/phantom_wrench", PUBLISH_QOS
         )
         self._pub_contact = self.create_publisher(ContactStatus, "~/contact_status", PUBLISH_QOS)
-        self._commands = HotSubscription(self, TorqueCommand, "torque_command", CYCLE_QOS)
+        self._commands = HotSubscription(self, TorqueCommand, "torque_command", CYCLE_QOS,
+                                         raw=True)
         self.create_service(Trigger, "~/reset", self._srv_reset)
         self.create_service(SetBool, "~/pause", self._srv_pause)
         self.create_service(Trigger, "~/step", self._srv_step)
         self.create_service(SetPhantomPose, "~/set_phantom_pose", self._srv_phantom)
         self.create_service(ApplyPush, "~/apply_push", self._srv_push)
 
-        # The state message is built once; its arrays are written in place through numpy views.
-        self._state_msg = JointState(name=list(self._names))
-        self._state_msg.header.frame_id = BASE_FRAME
-        self._state_views = []
-        for field in ("position", "velocity", "effort"):
-            setattr(self._state_msg, field, array("d", bytes(8 * len(self._names))))
-            self._state_views.append(np.frombuffer(getattr(self._state_msg, field)))  # its copy
+        # The per-cycle messages go raw: the state's constant part is serialized once, and
+        # commands are decoded from their bytes (`saip_common.cdr`, docs/performance.md).
+        self._state_encoder = JointStateEncoder(self._names, BASE_FRAME)
+        self._command_decoder = TorqueCommandDecoder(self._names)
+        self._stamp = stamp_of(0, self._cycle_ns)
         self.get_logger().info(
             f"{len(self._names)} joints, {p.clock_mode} clock, cycle {p.cycle_time * 1e3:g} ms, "
             f"gravity {'by the robot' if p.gravity_by_robot else 'not compensated'}, "
@@ -140,9 +141,10 @@ class LwrSimNode(Node):
 
     def _reset_link(self, result: StepResult) -> None:
         self._link = FriLink(self._params.current, self._world.joint_limits)
+        self._contacts = PeakWindow()
         self.record = LoopRecord(self._params.current.cycle_time)
         self._record_base: dict[str, int] | None = None  # link counters when recording began
-        self._result = result
+        self._sample = JointSample(q=result.q, qd=result.qd, tau_msr=result.tau_msr)
         self._cycle = 0
 
     def run(self) -> None:
@@ -157,7 +159,7 @@ class LwrSimNode(Node):
                 if not self._wait_turn():
                     deadline = time.monotonic() + period  # no catch-up burst after a pause
                     continue
-                if self._lockstep:
+                if self.lockstep:
                     self._take_commands(time.monotonic()
                                         + self._params.current.lockstep_timeout, until_answer=True)
                 else:
@@ -166,12 +168,14 @@ class LwrSimNode(Node):
                     if time.monotonic() > deadline:  # overran a whole cycle: re-anchor
                         deadline = time.monotonic() + period
                 with self._lock:
-                    decision = self._link.tick(self._link_time(), self._result.q,
-                                               self._result.qd)
-                    self._result = self._world.step(decision.tau, braking=decision.braking)
+                    decision = self._link.tick(self._link_time(), self._sample.q,
+                                               self._sample.qd)
+                    self._sample = self._world.advance(decision.tau, braking=decision.braking)
                     self._cycle += 1
                 if self._record_base is None and decision.answered:
                     self._record_base = self._counters()  # the loop is closed: measure from here
+                if self._record_base is not None and not self.lockstep:
+                    self.record.cycle_closed(decision.mode is Mode.COMMAND, time.monotonic())
                 self._publish_state()
                 self._pause_if_due()
                 if decision.mode_changed:
@@ -227,36 +231,46 @@ class LwrSimNode(Node):
 
     def _link_time(self) -> float:
         """The time the link measures latency in: simulated in lockstep, wall otherwise."""
-        if self._lockstep:
+        if self.lockstep:
             return self._cycle * self._params.current.cycle_time
         return time.monotonic()
 
     def _publish_state(self) -> None:
-        r = self._result
-        stamp = stamp_of(self._cycle, self._cycle_ns)
-        msg = self._state_msg
-        msg.header.stamp = stamp
-        position, velocity, effort = self._state_views
-        position[:], velocity[:], effort[:] = r.q, r.qd, r.tau_msr
+        r = self._sample
+        self._stamp = stamp = stamp_of(self._cycle, self._cycle_ns)
         with self._lock:
             now = self._link_time()
-            self._link.state_sent((stamp.sec, stamp.nanosec), now)
-        self._pub_state.publish(msg)
-        if self._record_base is not None and not self._lockstep:
+            self._link.state_sent(stamp, now)
+        self._pub_state.publish(self._state_encoder.encode(*stamp, r.q, r.qd, r.tau_msr))
+        if self._record_base is not None and not self.lockstep:
             self.record.state_sent(now)
 
     def _publish_aux(self) -> None:
-        """This cycle's other topics, once its command is in (or missed)."""
-        r = self._result
-        stamp = self._state_msg.header.stamp
-        self._pub_clock.publish(Clock(clock=stamp))
+        """This cycle's other topics, once its command is in (or missed), each at its own
+        decimation; the contact topics carry their window's peak cycle (`PeakWindow`)."""
+        cycle = self._cycle
+        stamp = Time(sec=self._stamp[0], nanosec=self._stamp[1])
         p = self._params.current
-        if self._cycle % p.status_decimation == 0:
+        if _due(cycle, p.clock_decimation):
+            self._pub_clock.publish(Clock(clock=stamp))
+        if _due(cycle, p.status_decimation):
             self._pub_status.publish(self._status_msg(stamp))
-        if p.publish_tool_pose:
+        pose_due = _due(cycle, p.tool_pose_decimation)
+        contacts_due = _due(cycle, p.contacts_decimation)
+        r: StepResult | None = None
+        if pose_due or contacts_due or (p.contacts_decimation and self._world.in_contact):
+            with self._lock:  # the full observation only when a topic needs it
+                r = self._world.observe()
+        if r is None:
+            return
+        if pose_due:
             self._pub_pose.publish(_pose_msg(stamp, r))
-        if p.publish_contacts:
-            self._publish_contacts(stamp, r)
+        if p.contacts_decimation:
+            self._contacts.offer(cycle, r)
+            if contacts_due:
+                peak_cycle, peak = self._contacts.take() or (cycle, r)
+                sec, nanosec = stamp_of(peak_cycle, self._cycle_ns)
+                self._publish_contacts(Time(sec=sec, nanosec=nanosec), peak)
 
     def _status_msg(self, stamp: Time) -> LinkStatus:
         with self._lock:
@@ -295,31 +309,37 @@ class LwrSimNode(Node):
         d.x, d.y, d.z = (float(v) for v in r.phantom_displacement)
         self._pub_contact.publish(contact)
 
-    def _on_command(self, msg: TorqueCommand) -> bool:
+    def _on_command(self, raw: bytes) -> bool:
         """Hand one command to the link; True if it answers the pending state in time."""
-        key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
-        tau = self._reorder(msg)
+        try:
+            msg = self._command_decoder.decode(raw)
+        except CdrError as exc:
+            msg, reason = None, f"not a TorqueCommand: {exc}"
+        else:
+            tau = self._reorder(msg)
+            reason = (None if tau is not None
+                      else f"names {list(msg.name)}, {len(msg.effort)} efforts")
         with self._lock:
-            if tau is None:  # counted as rejected by the link, like a malformed command
-                verdict = self._link.on_command(key, np.full(len(self._names), np.nan), 0.0)
+            if reason is not None:  # counted as rejected by the link, like a non-finite one
+                verdict = self._link.on_command(None, self._nan_command, 0.0)
             else:
-                verdict = self._link.on_command(key, tau, self._link_time())
+                verdict = self._link.on_command((msg.sec, msg.nanosec), tau, self._link_time())
             latency = self._link.last_latency
-        if (verdict in (CommandVerdict.ACCEPTED, CommandVerdict.LATE) and not self._lockstep
+        if (verdict in (CommandVerdict.ACCEPTED, CommandVerdict.LATE) and not self.lockstep
                 and self._record_base is not None):
             self.record.command(latency)
         if verdict is CommandVerdict.REJECTED:
-            self.get_logger().warning(
-                f"torque command rejected (names {list(msg.name)}, {len(msg.effort)} efforts)",
-                throttle_duration_sec=1.0,
-            )
+            self.get_logger().warning(f"torque command rejected ({reason or 'not finite'})",
+                                      throttle_duration_sec=1.0)
         return verdict is CommandVerdict.ACCEPTED
 
-    def _reorder(self, msg: TorqueCommand) -> np.ndarray | None:
+    def _reorder(self, msg: TorqueCommandView) -> np.ndarray | None:
         """Efforts in this robot's joint order, matched by name; None if they don't match."""
+        if msg.name == self._names and len(msg.effort) == len(self._names):
+            return msg.effort  # the usual case: the controller answers in this order
         if len(msg.name) != len(self._names) or len(msg.effort) != len(msg.name):
             return None
-        tau = np.empty(len(self._names))
+        tau = self._nan_command.copy()  # a joint named twice leaves another NaN: rejected
         for name, effort in zip(msg.name, msg.effort, strict=True):
             i = self._index.get(name)
             if i is None:
@@ -378,6 +398,11 @@ class LwrSimNode(Node):
         return res
 
 
+def _due(cycle: int, decimation: int) -> bool:
+    """A topic with this decimation goes out at this cycle (0: never)."""
+    return decimation > 0 and cycle % decimation == 0
+
+
 def _finite(value: float) -> float:
     """Statistics of an empty window are inf; messages carry 0 instead (the counters tell)."""
     return value if np.isfinite(value) else 0.0
@@ -393,6 +418,10 @@ def _pose_msg(stamp: Time, r: StepResult) -> PoseStamped:
     return msg
 
 
+def _lockstep_runs_flat_out(node: LwrSimNode) -> str | None:
+    return "clock_mode lockstep runs as fast as the controller answers" if node.lockstep else None
+
+
 def _finish(node: LwrSimNode) -> None:
     node.stop()
     node.write_record()
@@ -400,4 +429,5 @@ def _finish(node: LwrSimNode) -> None:
 
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``ros2 run lwr_sim lwr_sim``."""
-    run_cycle_node(LwrSimNode, NODE_NAME, args, before_destroy=_finish)
+    run_cycle_node(LwrSimNode, NODE_NAME, args, before_destroy=_finish,
+                   priority_waived=_lockstep_runs_flat_out)

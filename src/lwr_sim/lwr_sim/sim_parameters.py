@@ -117,12 +117,17 @@ class SimParameters:
     status_decimation: int = _param(
         10, _I, "cycles", "Publish the link status every this many cycles.",
         minimum=1, maximum=100000, read_only=False)
-    publish_tool_pose: bool = _param(
-        True, _B, "", "Publish the ground-truth tool pose (lwr_tool in lwr_base_link).",
-        read_only=False)
-    publish_contacts: bool = _param(
-        True, _B, "", "Publish contact wrenches and the energy/power transferred to the phantom.",
-        read_only=False)
+    clock_decimation: int = _param(
+        10, _I, "cycles", "Publish /clock (the simulated time, for use_sim_time) every this "
+        "many cycles; 0: not at all.", minimum=0, maximum=100000, read_only=False)
+    tool_pose_decimation: int = _param(
+        10, _I, "cycles", "Publish the ground-truth tool pose (lwr_tool in lwr_base_link) "
+        "every this many cycles; 0: not at all.", minimum=0, maximum=100000, read_only=False)
+    contacts_decimation: int = _param(
+        10, _I, "cycles", "Publish the contact topics every this many cycles, each time the "
+        "window's peak cycle (largest force on the phantom, else on the arm, else the latest), "
+        "so no peak force or power is lost; 0: not at all.",
+        minimum=0, maximum=100000, read_only=False)
     loop_record_file: str = _param(
         "", _S, "", "realtime: at shutdown, write every cycle's command latency and state "
         "period from the first answered cycle on (histograms, per-second maxima, link counters) "

@@ -39,6 +39,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -65,6 +66,14 @@ MAX_RENDER_SIZE = (1920, 1080)
 
 class WorldError(ValueError):
     """Invalid world input (bad state, unknown link, no phantom); names the offending value."""
+
+
+class JointSample(NamedTuple):
+    """What the joints' sensors measure at the end of a cycle; read-only arrays."""
+
+    q: Array  # [rad]
+    qd: Array  # [rad/s]
+    tau_msr: Array  # drive torque [N*m], as StepResult.tau_msr
 
 
 @dataclass(frozen=True)
@@ -128,6 +137,13 @@ def _frozen(array: ArrayLike) -> Array:
     out = np.array(array, dtype=float)
     out.setflags(write=False)
     return out
+
+
+def _sealed(fresh: Array) -> Array:
+    """A new array nobody else holds (fancy indexing, arithmetic), made read-only: the copy
+    `_frozen` would make is not needed, and at 1 kHz a dozen of them cost ~8 µs a cycle."""
+    fresh.setflags(write=False)
+    return fresh
 
 
 def _look_at_quat(eye: Sequence[float], target: Sequence[float]) -> list[float]:
@@ -299,6 +315,7 @@ class World:
             self._phantom_dadr = np.array([m.jnt_dofadr[j] for j in pj])
         self._gravcomp_on = m.body_gravcomp[self._robot_bodies].copy()
         self._friction_off = m.dof_frictionloss[self._dadr].copy()
+        self._frictionless = not self._friction_off.any()
         self._friction_brake = self._friction_off + self.params.brake_torque_ratio * np.asarray(
             self.joint_limits.effort)
         self._arm_mass = m.body_mass[self._robot_bodies]
@@ -338,12 +355,23 @@ class World:
         self._cycle = 0
         self._phantom_energy = 0.0
         mujoco.mj_forward(self.model, self.data)
-        return self._result(0.0, pushed=False)
+        self._cycle_power, self._cycle_pushed = 0.0, False
+        return self.observe()
 
     def step(self, tau_cmd: ArrayLike, braking: bool = False) -> StepResult:
-        """Advance one control cycle with the commanded joint torque ``tau_cmd`` [N*m].
+        """Advance one control cycle with the commanded joint torque ``tau_cmd`` [N*m], and
+        observe the plant (`advance`, then `observe`).
 
         With ``braking`` the drives are off (``tau_cmd`` ignored) and the brakes closed.
+        """
+        self.advance(tau_cmd, braking)
+        return self.observe()
+
+    def advance(self, tau_cmd: ArrayLike, braking: bool = False) -> JointSample:
+        """`step` without the full observation: the joint sample a 1 kHz node publishes.
+
+        Why: building every `StepResult` field (contacts, energies, tool pose) cost the real-time
+        node's cycle more than the physics; it calls `observe` only when a topic needs it.
         """
         tau = self._joint_vector("tau_cmd", tau_cmd)
         self._set_braking(braking)
@@ -360,7 +388,17 @@ class World:
         self._phantom_energy += energy
         self._cycle += 1
         mujoco.mj_forward(m, d)  # everything reported is consistent with q, qd at the end
-        return self._result(energy / self.params.cycle_time, pushed)
+        self._cycle_power, self._cycle_pushed = energy / self.params.cycle_time, pushed
+        return self._sample()
+
+    def observe(self) -> StepResult:
+        """The plant at the end of the last cycle (or the reset), every field."""
+        return self._result(self._cycle_power, self._cycle_pushed)
+
+    @property
+    def in_contact(self) -> bool:
+        """Any contact in the scene now (the arm's, the phantom's or others')."""
+        return self.data.ncon > 0
 
     def set_phantom_pose(self, pose: Pose) -> None:
         """Move the phantom's anchor to ``pose`` (base frame) and put it there at rest."""
@@ -500,10 +538,17 @@ class World:
         """Drive torque on the link side: actuator (incl. gravity comp.) + damping + friction."""
         d = self.data
         tau = d.qfrc_actuator[self._dadr] + d.qfrc_damper[self._dadr]
+        if not self._braking and self._frictionless:
+            return tau  # no friction constraint rows to read
         friction = np.zeros(self.model.nv)
         rows = np.flatnonzero(d.efc_type[:d.nefc] == mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF)
         np.add.at(friction, d.efc_id[rows], d.efc_force[rows])
         return tau + friction[self._dadr]
+
+    def _sample(self) -> JointSample:
+        d = self.data
+        return JointSample(q=_sealed(d.qpos[self._qadr]), qd=_sealed(d.qvel[self._dadr]),
+                           tau_msr=_sealed(self._tau_msr()))
 
     def _result(self, phantom_power: float, pushed: bool) -> StepResult:
         d = self.data
@@ -516,14 +561,15 @@ class World:
         displacement = (d.qpos[self._phantom_qadr] if self._phantom >= 0 else np.zeros(3))
         if self._phantom >= 0:
             displacement = d.xmat[self._phantom].reshape(3, 3) @ displacement
+        sample = self._sample()
         return StepResult(
-            time=float(d.time), cycle=self._cycle, q=_frozen(d.qpos[self._qadr]),
-            qd=_frozen(d.qvel[self._dadr]), tau_cmd=_frozen(d.actuator_force[self._act]),
-            tau_gravity=_frozen(gravity), tau_msr=_frozen(self._tau_msr()),
-            tool_position=_frozen(position), tool_quat_wxyz=_frozen(quat),
+            time=float(d.time), cycle=self._cycle, q=sample.q,
+            qd=sample.qd, tau_cmd=_sealed(d.actuator_force[self._act]),
+            tau_gravity=_sealed(gravity), tau_msr=sample.tau_msr,
+            tool_position=_sealed(position), tool_quat_wxyz=_sealed(quat),
             tool_rotation=_frozen(rotation), arm_kinetic_energy=kinetic,
-            arm_potential_energy=potential, link_wrenches=_frozen(links),
-            phantom_wrench=_frozen(phantom), phantom_power=phantom_power,
-            phantom_energy=self._phantom_energy, phantom_displacement=_frozen(displacement),
+            arm_potential_energy=potential, link_wrenches=_sealed(links),
+            phantom_wrench=_sealed(phantom), phantom_power=phantom_power,
+            phantom_energy=self._phantom_energy, phantom_displacement=_sealed(displacement),
             robot_contacts=robot_contacts, braking=self._braking,
             push_active=pushed)

@@ -1,6 +1,7 @@
 """FRI link semantics with injected timing: explicit clocks only, no sleeping, no wall time."""
 
 import dataclasses
+import math
 import os
 import subprocess
 import sys
@@ -16,6 +17,7 @@ from lwr_sim.fri import (
     FriError,
     FriLink,
     JointLimits,
+    LatencyWindow,
     Mode,
     Quality,
     StopReason,
@@ -314,3 +316,22 @@ def test_core_modules_do_not_import_ros() -> None:
     done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
                           text=True, timeout=120, check=False)
     assert done.returncode == 0, done.stderr[-2000:]
+
+
+def test_the_window_sums_equal_a_pass_over_the_window() -> None:
+    """The running latency sums (O(1) a cycle) give numpy's mean and std of the window."""
+
+    rng = np.random.default_rng(7)
+    window = LatencyWindow(10)
+    for _ in range(2000):
+        slot = int(rng.integers(10))
+        window.set_latency(slot, math.nan if rng.random() < 0.2 else rng.uniform(0.0, 2e-3))
+        window.set_in_time(slot, bool(rng.random() < 0.7))
+        finite = window.finite_latencies()
+        mean, jitter = window.mean_and_jitter()
+        assert window.answered == sum(window.in_time)
+        if finite.size:
+            assert mean == pytest.approx(finite.mean(), abs=1e-9)
+            assert jitter == pytest.approx(finite.std(), abs=1e-9)
+        else:
+            assert math.isinf(mean) and math.isinf(jitter)

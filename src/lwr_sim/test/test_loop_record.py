@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -43,3 +44,12 @@ def test_record_writes_periods_latencies_and_one_row_per_second(tmp_path: Path) 
     assert data["latency"]["p99_us"] == pytest.approx(200.0, abs=1.0)
     assert len(data["seconds"]["t_s"]) == 2
     assert data["wall_s"] == pytest.approx(2.5)
+
+
+def test_command_mode_fraction_counts_from_the_first_entry() -> None:
+    record = LoopRecord(1e-3)
+    assert math.isnan(record.command_mode_fraction)
+    for k, in_command in enumerate([False] * 5 + [True] * 8 + [False] * 2):
+        record.cycle_closed(in_command, k * 1e-3)
+    assert record.cycles_since_command == 10
+    assert record.command_mode_fraction == 0.8

@@ -8,11 +8,13 @@ while services, parameters and setpoints stay on an ordinary executor in a backg
 that is idle almost always. The subscription belongs to a callback group no executor runs.
 
 `tune_process` holds the process-wide settings of the hot path (GC, GIL switch interval);
-`run_cycle_node` is the entry point of both nodes.
+`start_realtime` the node's real-time parameters (`saip_common.realtime`); `run_cycle_node` is
+the entry point of both nodes.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import faulthandler
 import gc
 import sys
@@ -30,6 +32,9 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerGuardCondition
 
+from saip_common.realtime import SCHEMA as REALTIME_SCHEMA
+from saip_common.realtime import apply_realtime
+from saip_common.ros import ParameterBinding
 from saip_common.schema import ParameterError
 
 # The GIL is handed to a waiting thread after this long (CPython's default: 5 ms, five cycles).
@@ -67,10 +72,16 @@ def _unused(_msg: object) -> None:
 
 
 class HotSubscription:
-    """One subscription whose messages the cycle thread takes itself (wait set + take)."""
+    """One subscription whose messages the cycle thread takes itself (wait set + take).
 
-    def __init__(self, node: Node, msg_type: type, topic: str, qos: QoSProfile) -> None:
+    With ``raw`` it hands out the serialized CDR bytes (`saip_common.cdr` decodes the loop's
+    messages in a few µs, where rclpy's conversion to a message object costs tens).
+    """
+
+    def __init__(self, node: Node, msg_type: type, topic: str, qos: QoSProfile,
+                 raw: bool = False) -> None:
         self._msg_type = msg_type
+        self._raw = raw
         self._sub = node.create_subscription(msg_type, topic, _unused, qos,
                                              callback_group=NotExecuted())
         self._handle = self._sub.handle
@@ -78,15 +89,16 @@ class HotSubscription:
         self._sigint = SignalHandlerGuardCondition(node.context)  # Ctrl-C wakes the wait
 
     def take(self, timeout_s: float) -> Any | None:
-        """The oldest queued message, waiting up to timeout_s [s] for one; None if none came."""
-        msg_info = self._handle.take_message(self._msg_type, False)
+        """The oldest queued message (its bytes if raw), waiting up to timeout_s [s] for one;
+        None if none came."""
+        msg_info = self._handle.take_message(self._msg_type, self._raw)
         if msg_info is None and timeout_s > 0.0:
             ws = self._wait_set
             ws.clear_entities()
             ws.add_subscription(self._handle)
             ws.add_guard_condition(self._sigint.handle)
             ws.wait(round(timeout_s * 1e9))
-            msg_info = self._handle.take_message(self._msg_type, False)
+            msg_info = self._handle.take_message(self._msg_type, self._raw)
         return None if msg_info is None else msg_info[0]
 
     def destroy(self) -> None:
@@ -154,6 +166,25 @@ def tune_process() -> None:
     sys.setswitchinterval(SWITCH_INTERVAL_S)
 
 
+def start_realtime(node: Node, priority_waived: str | None = None) -> None:
+    """Declare the node's real-time parameters and apply them to all its threads (DDS ones
+    included); what the system refuses is logged once as a warning. ``priority_waived`` says
+    why the node keeps the normal scheduler whatever ``thread_priority`` asks (a loop that runs
+    flat out, as a lockstep simulator does, would starve every other process under FIFO)."""
+    binding = ParameterBinding(node, REALTIME_SCHEMA)
+    params = binding.current
+    logger = node.get_logger()
+    if priority_waived is not None and params.thread_priority:
+        logger.info(f"thread_priority {params.thread_priority} not applied: {priority_waived}")
+        params = dataclasses.replace(params, thread_priority=0)
+    report = apply_realtime(params, warn=logger.warning)
+    logger.info(
+        f"real time: {f'SCHED_FIFO {report.priority}' if report.priority else 'normal scheduler'}"
+        f", CPUs {list(report.cpus)}, {report.threads} threads, memory "
+        f"{'locked' if report.memory_locked else 'not locked'}"
+    )
+
+
 class CycleNode(Protocol):
     """A node whose 1 kHz cycle runs in the main thread until shutdown."""
 
@@ -168,6 +199,7 @@ N = TypeVar("N", bound=CycleNode)
 def run_cycle_node(
     make_node: Callable[[], N], name: str, args: list[str] | None = None,
     before_destroy: Callable[[N], None] | None = None,
+    priority_waived: Callable[[N], str | None] | None = None,
 ) -> None:
     """The entry point both nodes share (what ``ros2 run`` starts).
 
@@ -183,6 +215,8 @@ def run_cycle_node(
     code = 0
     try:
         node = make_node()
+        start_realtime(node, None if priority_waived is None  # type: ignore[arg-type]
+                       else priority_waived(node))
         background = BackgroundExecutor(node)  # type: ignore[arg-type]
         node.run()
     except (KeyboardInterrupt, ExternalShutdownException):

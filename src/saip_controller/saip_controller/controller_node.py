@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import threading
 import time
-from array import array
 from pathlib import Path
 from typing import NamedTuple
 
@@ -30,6 +29,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
+from saip_common.cdr import CdrError, JointStateDecoder, JointStateView, TorqueCommandEncoder
 from saip_common.hot_loop import CYCLE_QOS, PUBLISH_QOS, GcPacer, HotSubscription, run_cycle_node
 from saip_common.ros import ParameterBinding
 from saip_controller.core import (
@@ -110,14 +110,14 @@ class SaipControllerNode(Node):
         self._pub_command = self.create_publisher(TorqueCommand, "torque_command", PUBLISH_QOS)
         self._pub_state = self.create_publisher(SaipState, "~/state", PUBLISH_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", SETPOINT_QOS)
-        self._states = HotSubscription(self, JointState, "joint_states", CYCLE_QOS)
+        # The per-cycle messages go raw (`saip_common.cdr`, docs/performance.md).
+        self._states = HotSubscription(self, JointState, "joint_states", CYCLE_QOS, raw=True)
+        self._state_decoder = JointStateDecoder(self._model.joint_names)
+        self._command_encoder = TorqueCommandEncoder(self._model.joint_names)
         self.create_subscription(PoseStamped, "~/target_pose", self._on_pose, SETPOINT_QOS)
         self.create_subscription(
             JointTrajectory, "~/target_joints", self._on_joints, SETPOINT_QOS
         )
-        self._command = TorqueCommand(name=list(self._model.joint_names))
-        self._command.effort = array("d", bytes(8 * len(self._model.joint_names)))
-        self._effort = np.frombuffer(self._command.effort)  # the message's copy, in place
         self._state = SaipState(name=list(self._model.joint_names))
         self._state.header.frame_id = BASE_FRAME
         self.get_logger().info(
@@ -147,11 +147,16 @@ class SaipControllerNode(Node):
         self._states.destroy()
         super().destroy_node()
 
-    def _on_state(self, msg: JointState) -> None:
+    def _on_state(self, raw: bytes) -> None:
         start = time.perf_counter()
         now = time.monotonic()
         p = self._params.current
-        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        try:
+            msg = self._state_decoder.decode(raw)
+        except CdrError as exc:
+            self._refuse(RejectedInputError("state_malformed", f"not a JointState: {exc}"))
+            return
+        stamp_ns = msg.sec * 1_000_000_000 + msg.nanosec
         first = self._last_stamp_ns is None
         step_ns = 0 if first else stamp_ns - self._last_stamp_ns
         timeout_ns = round(p.state_timeout * 1e9)
@@ -194,9 +199,8 @@ class SaipControllerNode(Node):
         self._last_state_wall, self._last_stamp_ns = now, stamp_ns
         target = self._effective(now, p)
         out = self._controller.step(q, qd, target, p.control_period)
-        self._command.header.stamp = msg.header.stamp
-        self._effort[:] = out.tau_applied
-        self._pub_command.publish(self._command)
+        self._pub_command.publish(self._command_encoder.encode(msg.sec, msg.nanosec,
+                                                               out.tau_applied))
         compute_s = time.perf_counter() - start
         self._publish_state(msg, out, target, compute_s, p)
         self._stats.cycle(out, compute_s)
@@ -213,10 +217,11 @@ class SaipControllerNode(Node):
         stale = p.setpoint_timeout > 0.0 and now - newest.since > p.setpoint_timeout
         return newest.pose_only if stale or not p.feedforward_enabled else newest.target
 
-    def _publish_state(self, msg: JointState, out: SaipOutput, target: SaipTarget,
+    def _publish_state(self, msg: JointStateView, out: SaipOutput, target: SaipTarget,
                        compute_s: float, p: SaipParameters) -> None:
         state = self._state
-        state.header.stamp = msg.header.stamp
+        stamp = state.header.stamp
+        stamp.sec, stamp.nanosec = msg.sec, msg.nanosec
         fill_state(state, out, p.e_max, p.p_max)
         if target.H_d0 is not self._published_H_d0:  # converted once per target, not per cycle
             homogeneous_to_pose(target.H_d0, state.target_pose)

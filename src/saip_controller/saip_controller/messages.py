@@ -16,6 +16,7 @@ from geometry_msgs.msg import Pose
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
+from saip_common.cdr import JointStateView
 from saip_controller.core import JointReference, SaipOutput
 from saip_msgs.msg import SaipState
 
@@ -52,7 +53,8 @@ class JointOrder:
         return order
 
 
-def joint_state_arrays(msg: JointState, order: JointOrder) -> tuple[np.ndarray, np.ndarray]:
+def joint_state_arrays(msg: JointState | JointStateView, order: JointOrder
+                       ) -> tuple[np.ndarray, np.ndarray]:
     """q [rad] and q̇ [rad/s] in model order; refuses wrong sizes, names or non-finite values."""
     n = len(msg.name)
     if len(msg.position) != n or len(msg.velocity) != n:

@@ -1,0 +1,85 @@
+"""The real-time settings reach every thread, and a refused one is a warning, not a crash.
+
+Each case runs in a child process: a SCHED_FIFO or pinned test process would change how the
+rest of the suite runs.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from saip_common.realtime import RealtimeParameters
+from saip_common.schema import ParameterError
+
+CHILD = textwrap.dedent("""
+    import json, os, sys, threading
+    from saip_common.realtime import RealtimeParameters, apply_realtime
+    if {drop_root}:
+        os.setgid(65534); os.setuid(65534)  # nobody: no CAP_SYS_NICE, a small memlock limit
+    gate = threading.Event()
+    worker = threading.Thread(target=gate.wait)  # started before: like the DDS threads
+    worker.start()
+    report = apply_realtime(RealtimeParameters(**{params}))
+    tids = [int(t) for t in os.listdir("/proc/self/task")]
+    print(json.dumps({{
+        "priority": report.priority, "cpus": report.cpus, "threads": report.threads,
+        "warnings": report.warnings,
+        "policies": sorted({{os.sched_getscheduler(t) for t in tids}}),
+        "affinities": sorted({{tuple(sorted(os.sched_getaffinity(t))) for t in tids}}),
+    }}))
+    gate.set()
+""")
+
+
+def run_child(params: dict[str, object], drop_root: bool = False) -> dict[str, object]:
+    code = CHILD.format(params=params, drop_root=drop_root)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, timeout=60)
+    return json.loads(out.stdout)
+
+
+def fifo_permitted() -> bool:
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+    except PermissionError:
+        return False
+    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    return True
+
+
+def test_out_of_range_settings_are_refused_by_the_schema() -> None:
+    for bad in ({"thread_priority": 100}, {"cpu_affinity": -2}, {"timer_slack": -1}):
+        with pytest.raises(ParameterError):
+            RealtimeParameters(**bad)
+
+
+@pytest.mark.skipif(not fifo_permitted(), reason="SCHED_FIFO not permitted here")
+def test_priority_and_cpu_reach_every_thread_started_before() -> None:
+    cpu = min(os.sched_getaffinity(0))
+    got = run_child({"thread_priority": 10, "cpu_affinity": cpu, "lock_memory": False})
+    assert got["warnings"] == []
+    assert got["priority"] == 10 and got["threads"] >= 2
+    assert got["policies"] == [os.SCHED_FIFO]
+    assert got["affinities"] == [[cpu]]
+
+
+def test_a_cpu_outside_the_cpu_set_is_a_warning_and_no_pinning() -> None:
+    got = run_child({"thread_priority": 0, "cpu_affinity": 1023, "lock_memory": False})
+    assert len(got["warnings"]) == 1 and "cpu_affinity 1023" in got["warnings"][0]
+    assert got["affinities"] == [sorted(os.sched_getaffinity(0))]
+    assert got["policies"] == [os.SCHED_OTHER]
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="needs root to drop to an unprivileged user")
+def test_without_permission_the_node_runs_on_the_normal_scheduler() -> None:
+    got = run_child({"thread_priority": 50, "cpu_affinity": -1, "lock_memory": True},
+                    drop_root=True)
+    assert got["priority"] == 0
+    assert got["policies"] == [os.SCHED_OTHER]  # all or none
+    assert any("SCHED_FIFO 50 not permitted" in w for w in got["warnings"])
