@@ -2,9 +2,18 @@
 
 Why: the PyPI wheels of ROS 2 Jazzy have rclpy but no rosbag2. This recorder takes the raw
 CDR bytes of rclpy subscriptions (``raw=True``) and writes them unchanged, stamped with their
-receive time (``time.time_ns()``, the system clock, as rosbag2 without ``--use-sim-time``),
-through the ``rosbags`` writer: bag format version 8 (Jazzy's), MCAP storage by default
-(Jazzy's default) or sqlite3. A system ``ros2 bag info`` / ``ros2 bag play`` and Foxglove read it.
+receive time (the reception time rmw reports for each message, on the system clock, as rosbag2
+records without ``--use-sim-time``), in receive order across topics, through the ``rosbags``
+writer: bag format version 8 (Jazzy's), MCAP storage by default (Jazzy's default) or sqlite3.
+A system ``ros2 bag info`` / ``ros2 bag play`` and Foxglove read it.
+
+Cost: one thread and no executor per message. It waits on one wait set holding every recorded
+subscription and takes each queue empty, at most one such burst every ``BURST_PERIOD_S``
+(10 ms), so it wakes ~100 times a second whatever the message rate: ~8 % of one core for the
+loop's three topics at 1 kHz (3000 messages/s), against ~40 % with rclpy's executor calling
+back per message (``python -m harness.bench_recorder``; docs/performance.md). Graph polling,
+the node's own services (parameters, type description) and its subscriptions' QoS events run
+in the same thread every polling interval, the flush every flush interval.
 
 Usage::
 
@@ -15,7 +24,7 @@ rosbag2 behaviour reproduced (read from rosbag2, not copied):
 - Late discovery: the graph is polled every ``--polling-interval`` ms (rosbag2: 100 ms); a
   wanted topic is subscribed once it has a publisher, since only then are its type and QoS known.
 - QoS adaptation: reliable only if every publisher offers reliable, transient-local only if
-  every publisher does; depth 1000 so that a 1 kHz stream survives executor hiccups. A
+  every publisher does; depth 1000, so that a 1 kHz stream survives a 1 s stall. A
   publisher appearing later whose offer the subscription cannot match is reported, not
   resubscribed (rosbag2 does the same).
 - The publishers' offered QoS profiles are stored per topic (MCAP channel metadata
@@ -27,9 +36,10 @@ rosbag2 behaviour reproduced (read from rosbag2, not copied):
   The RIHS01 hash is compared with the one the publisher advertises; a mismatch is reported.
 - ``--all`` skips hidden topics (a name part starting with ``_``), as rosbag2 does.
 
-Stopping: SIGINT and SIGTERM close the writer (MCAP summary and footer, metadata.yaml) and
-print the messages recorded per topic (metadata.yaml holds the same counts, so there is no
-separate JSON sidecar).
+Stopping: SIGINT and SIGTERM (seen within 0.1 s) first write what is still queued, until
+nothing arrived for 0.3 s (at most 5 s), then close the writer (MCAP summary and footer,
+metadata.yaml) and print the messages recorded per topic (metadata.yaml holds the same counts,
+so there is no separate JSON sidecar).
 
 SIGKILL: nothing is finalised, there is no metadata.yaml. With MCAP the file keeps its header
 and every chunk written so far, each followed by its message indexes (a topic's schema and
@@ -38,10 +48,10 @@ are missing. A streaming MCAP reader (or ``mcap recover``) reads those chunks; r
 and ``ros2 bag info`` do not open the bag as it is. rosbags closes a chunk at 1 MiB; this
 recorder also closes the open chunk and flushes the file every ``--flush-interval`` seconds
 (default 1 s), so a SIGKILL loses at most the last interval (or 1 MiB), plus what was still
-queued in DDS. With sqlite3 the transaction is committed at each flush: the database keeps
-every row up to the last flush. The flush uses rosbags 0.11 storage internals
-(``McapWriter.close_chunk``, ``Sqlite3Writer.conn``); the SIGKILL test catches a change of
-them.
+queued in DDS or held for the next burst. With sqlite3 the transaction is committed at each
+flush: the database keeps every row up to the last flush. The flush uses rosbags 0.11 storage
+internals (``McapWriter.close_chunk``, ``Sqlite3Writer.conn``); the SIGKILL test catches a
+change of them.
 """
 
 from __future__ import annotations
@@ -53,17 +63,22 @@ import signal
 import sys
 import threading
 import time
+from bisect import bisect_right
 from dataclasses import dataclass
 from datetime import datetime
+from operator import itemgetter
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import rclpy
+from rclpy.callback_groups import CallbackGroup
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.subscription import Subscription
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 from rosbags.interfaces import (
     Nodetype,
@@ -90,6 +105,11 @@ if TYPE_CHECKING:
 BAG_VERSION = 8
 """rosbag2 metadata version written by Jazzy (9 is Kilted's)."""
 SUBSCRIPTION_DEPTH = 1000
+# One wake-up takes every message queued since the last: at most one burst per period, so the
+# cost per message does not include a wake-up (3 topics at 1 kHz: ~30 messages a burst).
+BURST_PERIOD_S = 0.01
+# A signal handler runs only once the wait returns: when idle, wait at most this long.
+STOP_POLL_S = 0.1
 # On stop, keep writing until nothing arrived for this long (what was in flight), at most:
 DRAIN_QUIET_S = 0.3
 DRAIN_MAX_S = 5.0
@@ -238,6 +258,40 @@ def message_counts(writer: Writer) -> dict[str, int]:
 # --- node ----------------------------------------------------------------------------------
 
 
+def now_ns() -> int:
+    """The clock of the record timestamps: the system clock, as rosbag2 without --use-sim-time."""
+    return time.time_ns()
+
+
+def receive_stamp(info: dict[str, int | None]) -> int:
+    """A message's record timestamp: when it was received, on now_ns's clock [ns].
+
+    rmw's reception time (rosbag2 records the same), so that the stamp does not depend on when
+    the burst was taken; an rmw that does not report it gives 0, and then it is the take's time.
+    """
+    return info['received_timestamp'] or now_ns()
+
+
+class EventsOnly(CallbackGroup):
+    """The recorded subscriptions' group: the executor serves their QoS events (rclpy's
+    incompatible-QoS warning) but never takes their messages; the record loop does."""
+
+    def can_execute(self, entity: object) -> bool:
+        """Everything but the subscription itself."""
+        return not isinstance(entity, Subscription)
+
+    def beginning_execution(self, entity: object) -> bool:
+        """As can_execute (no exclusion: one thread)."""
+        return self.can_execute(entity)
+
+    def ending_execution(self, entity: object) -> None:
+        """Nothing to release."""
+
+
+def _taken_by_the_record_loop(_data: bytes) -> None:
+    """The callback rclpy requires; never called (see EventsOnly)."""
+
+
 @dataclass(frozen=True)
 class RecordOptions:
     """What to record, where, and how often to poll and flush."""
@@ -252,15 +306,27 @@ class RecordOptions:
 
 @dataclass
 class Subscribed:
-    """A recorded topic: its bag connection, the QoS requested and the publishers seen."""
+    """A recorded topic: its subscription, bag connection, the QoS requested and the
+    publishers seen."""
 
+    subscription: Subscription
     connection: Connection
     request: QoSProfile
     publisher_count: int
 
 
+STAMP = itemgetter(0)
+"""Key of a pending (stamp, connection, data) message."""
+
+
 class Recorder(Node):
-    """Subscribes to wanted topics as they appear and writes their raw messages to a bag."""
+    """Subscribes to wanted topics as they appear and writes their raw messages to a bag.
+
+    Why not an executor per message: rclpy's executor spends ~100 µs of Python on each
+    callback (it rebuilds its wait set). `record_until` takes the messages in bursts instead
+    (module docstring); an executor spun without waiting, once per polling interval, serves the
+    rest of the node. Everything runs in one thread: the writer is never shared.
+    """
 
     def __init__(self, writer: Writer, options: RecordOptions) -> None:
         super().__init__(f'harness_recorder_{os.getpid()}')
@@ -270,9 +336,93 @@ class Recorder(Node):
         self._prefixes = ament_prefixes()
         self.subscribed: dict[str, Subscribed] = {}
         self._skipped: set[str] = set()
-        self.create_timer(options.polling_interval_s, self._discover)
-        self.create_timer(options.flush_interval_s, lambda: flush_storage(writer))
+        self._executor = SingleThreadedExecutor(context=self.context)
+        self._executor.add_node(self)
+        self._events = EventsOnly()
+        self._wait_set: _rclpy.WaitSet | None = None
+        self._pending: list[tuple[int, Connection, bytes]] = []
         self._discover()
+
+    def record_until(self, stop: threading.Event) -> None:
+        """Write every message as it comes, in bursts, until stop is set."""
+        options = self._options
+        now = time.monotonic()
+        next_poll, next_flush = now + options.polling_interval_s, now + options.flush_interval_s
+        while not stop.is_set():
+            now = time.monotonic()
+            if now >= next_poll:
+                self._discover()
+                self._executor.spin_once(timeout_sec=0.0)
+                next_poll = now + options.polling_interval_s
+            if now >= next_flush:
+                flush_storage(self._writer)
+                next_flush = now + options.flush_interval_s
+            self._wait(min(next_poll - now, next_flush - now, STOP_POLL_S))
+            burst = time.monotonic()
+            if self._record_ready():
+                time.sleep(max(0.0, burst + BURST_PERIOD_S - time.monotonic()))
+
+    def drain(self) -> None:
+        """Write what already arrived before closing: a stop must not drop the tail of a run.
+
+        Takes until no message came for DRAIN_QUIET_S (at most DRAIN_MAX_S, since a publisher
+        that keeps going would never fall quiet), then writes every message still pending.
+        """
+        now = time.monotonic()
+        deadline, quiet_until = now + DRAIN_MAX_S, now + DRAIN_QUIET_S
+        while (now := time.monotonic()) < min(deadline, quiet_until):
+            self._wait(min(deadline, quiet_until) - now)
+            if self._record_ready():
+                quiet_until = time.monotonic() + DRAIN_QUIET_S
+        self._write_pending(None)
+
+    def destroy_node(self) -> None:
+        """Release the executor and the wait set with the node."""
+        self._executor.shutdown()
+        if self._wait_set is not None:
+            self._wait_set.destroy_when_not_in_use()
+        super().destroy_node()
+
+    def _wait(self, timeout_s: float) -> None:
+        """Block until a recorded subscription has a message, at most timeout_s."""
+        wait_set = self._wait_set
+        if wait_set is None:  # nothing subscribed yet (rcl refuses an empty wait set)
+            time.sleep(max(0.0, timeout_s))
+            return
+        wait_set.clear_entities()
+        for entry in self.subscribed.values():
+            wait_set.add_subscription(entry.subscription.handle)
+        wait_set.wait(max(0, round(timeout_s * 1e9)))
+
+    def _record_ready(self) -> int:
+        """Take every queued message, write those received before the take; how many taken.
+
+        A message received while the queues are being taken (after cutoff) waits for the next
+        burst, so that the bag stays in receive order across topics and bursts.
+        """
+        cutoff = now_ns()
+        pending = self._pending
+        before = len(pending)
+        for entry in self.subscribed.values():
+            take = entry.subscription.handle.take_message
+            msg_type, connection = entry.subscription.msg_type, entry.connection
+            while (taken := take(msg_type, True)) is not None:
+                data, info = taken
+                pending.append((receive_stamp(info), connection, data))
+        taken_count = len(pending) - before
+        if pending:
+            self._write_pending(cutoff)
+        return taken_count
+
+    def _write_pending(self, cutoff: int | None) -> None:
+        """Write the pending messages stamped up to cutoff (all if None), in stamp order."""
+        pending = self._pending
+        pending.sort(key=STAMP)
+        end = len(pending) if cutoff is None else bisect_right(pending, cutoff, key=STAMP)
+        write = self._writer.write
+        for stamp, connection, data in pending[:end]:
+            write(connection, stamp, data)
+        del pending[:end]
 
     def _wanted(self, topic: str) -> bool:
         if self._options.record_all:
@@ -310,13 +460,17 @@ class Recorder(Node):
         )
         self._check_hash(topic, connection.digest, publishers)
         request = adapted_qos(offers)
-        write = self._writer.write
-
-        def on_message(data: bytes) -> None:
-            write(connection, time.time_ns(), data)
-
-        self.create_subscription(msg_class, topic, on_message, request, raw=True)
-        self.subscribed[topic] = Subscribed(connection, request, len(publishers))
+        subscription = self.create_subscription(
+            msg_class, topic, _taken_by_the_record_loop, request, callback_group=self._events,
+            raw=True,
+        )
+        self.subscribed[topic] = Subscribed(
+            subscription=subscription, connection=connection, request=request,
+            publisher_count=len(publishers),
+        )
+        if self._wait_set is not None:
+            self._wait_set.destroy_when_not_in_use()
+        self._wait_set = _rclpy.WaitSet(len(self.subscribed), 0, 0, 0, 0, 0, self.context.handle)
         self.get_logger().info(f"Subscribed to topic '{topic}' ({msgtype})")
 
     def _check_hash(
@@ -372,39 +526,17 @@ def record(options: RecordOptions, stop: threading.Event) -> dict[str, int]:
 
 
 def spin_recorder(writer: Writer, options: RecordOptions, stop: threading.Event) -> None:
-    """Run a Recorder node on its own rclpy context until stop is set."""
+    """Run a Recorder node on its own rclpy context until stop is set, then drain it."""
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    executor = SingleThreadedExecutor()
     node = None
     try:
         node = Recorder(writer, options)
-        executor.add_node(node)
-        while not stop.is_set():
-            executor.spin_once(timeout_sec=0.1)
-        drain(executor, writer)
+        node.record_until(stop)
+        node.drain()
     finally:
-        executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-
-
-def drain(executor: SingleThreadedExecutor, writer: Writer) -> None:
-    """Write what already arrived before closing: a stop must not drop the tail of a run.
-
-    Spins until no message came for DRAIN_QUIET_S (at most DRAIN_MAX_S, since a publisher
-    that keeps going would never fall quiet).
-    """
-    deadline = time.monotonic() + DRAIN_MAX_S
-    written = -1
-    while time.monotonic() < deadline:
-        total = sum(message_counts(writer).values())
-        if total == written:
-            return
-        written = total
-        quiet_until = time.monotonic() + DRAIN_QUIET_S
-        while time.monotonic() < quiet_until:
-            executor.spin_once(timeout_sec=0.01)
 
 
 def default_output() -> Path:

@@ -36,7 +36,7 @@ from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from rosproc import PYTHON_M, GraphProbe, ProcessGroup, RosProcess, wait_until
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import Float64MultiArray, Header, String
 
 from harness.recorder import (
     BAG_VERSION,
@@ -191,7 +191,8 @@ def saip_main(count: int) -> None:
 
 
 def stream_main(rate_hz: float, seconds: float) -> None:
-    """Benchmark load: JointState and a SaipState-sized array, each at rate_hz, best effort."""
+    """Stream load: JointState (stamped when sent) and a SaipState-sized array, each at
+    rate_hz, best effort."""
     rclpy.init()
     node = rclpy.create_node(PUBLISHER_NODE)
     joints = node.create_publisher(JointState, '/joint_states', qos_profile_sensor_data)
@@ -200,7 +201,8 @@ def stream_main(rate_hz: float, seconds: float) -> None:
     sent = [0]
 
     def tick() -> None:
-        joints.publish(JointState(name=names, position=[0.1] * 7, velocity=[0.0] * 7,
+        joints.publish(JointState(header=Header(stamp=node.get_clock().now().to_msg()),
+                                  name=names, position=[0.1] * 7, velocity=[0.0] * 7,
                                   effort=[0.0] * 7))
         state.publish(Float64MultiArray(data=[0.5] * 40))
         sent[0] += 1
@@ -470,6 +472,33 @@ def test_adapted_qos_matches_every_offer(
     request = adapted_qos(profiles)
     assert (request.reliability, request.durability) == (reliability, durability)
     assert request.depth >= 1000
+
+
+def test_a_1khz_stream_is_written_in_receive_order_stamped_on_arrival(tmp_path: Path) -> None:
+    """The recorder takes its queues in bursts: the bag must still be in receive order
+    across topics (file order, as a streaming reader sees it), and each message stamped
+    when it arrived, not when its burst was taken."""
+    bag = tmp_path / 'bag'
+    with ProcessGroup(tmp_path) as procs:
+        recorder = start_recorder(procs, bag, '/joint_states', '/saip_state')
+        publisher = start_publisher(procs, 'stream', '1000', '2')
+        publisher.wait_for_output('published', timeout_s=60)
+        recorder.send(signal.SIGINT)
+        assert recorder.wait() == 0, recorder.output()
+    scan = scan_mcap(mcap_file(bag))
+    log_times = np.array([log_time for _, log_time, _ in scan.messages])
+    assert len(scan.topic_data('/saip_state')) > 1000
+    assert np.all(np.diff(log_times) >= 0), 'the bag is not in receive order'
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    joint_ids = {cid for cid, channel in scan.channels.items() if channel[0] == '/joint_states'}
+    delays = []
+    for cid, log_time, data in scan.messages:
+        if cid in joint_ids:
+            stamp = typestore.deserialize_cdr(data, 'sensor_msgs/msg/JointState').header.stamp
+            delays.append(log_time - (stamp.sec * 10**9 + stamp.nanosec))
+    assert len(delays) > 1000
+    # sent to received: ~0.1 ms; a burst's take comes up to 10 ms (BURST_PERIOD_S) later
+    assert np.median(delays) < 2e6, f'median {np.median(delays) / 1e6:.2f} ms after sending'
 
 
 @pytest.fixture
