@@ -74,13 +74,13 @@ def publish_main(rate_hz: float, seconds: float) -> None:
     period_ns, sent = round(1e9 / rate_hz), 0
     start = time.monotonic_ns()
     end = start + round(seconds * 1e9)
-    while (now := time.monotonic_ns()) < end:
+    while time.monotonic_ns() < end:
         stamp = node.get_clock().now().to_msg()
         for message, publisher in zip(messages, publishers, strict=True):
             message.header.stamp = stamp
             publisher.publish(message)
         sent += 1
-        time.sleep(max(0.0, (start + sent * period_ns - now) / 1e9))
+        time.sleep(max(0.0, (start + sent * period_ns - time.monotonic_ns()) / 1e9))
     wall = (time.monotonic_ns() - start) / 1e9
     for publisher in publishers:
         publisher.wait_for_all_acked(Duration(seconds=30))
