@@ -17,6 +17,8 @@ if [ ! -x "$_saip_venv/bin/python" ] || [ ! -f "$SAIP_ROOT/install/local_setup.s
 fi
 
 export VIRTUAL_ENV="$_saip_venv"
+# DDS discovery stays on this host unless the caller opened it (README "Running the nodes").
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export PATH="$_saip_venv/bin:$PATH"
 if [ "${ROS_DISTRO:-}" != "jazzy" ]; then
     # The venv is the ROS prefix (like /opt/ros/jazzy) and Fast DDS its middleware.

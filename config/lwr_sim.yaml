@@ -4,3 +4,6 @@ lwr_sim:
     clock_mode: realtime
     scene_file: config/scene.yaml
     gravity_by_robot: true
+    # Real time (README "Real-time settings"): the simulator's threads on CPU 0, the
+    # controller's on CPU 1, both under SCHED_FIFO 50 (the default) where permitted.
+    cpu_affinity: 0

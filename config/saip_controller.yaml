@@ -11,3 +11,5 @@ saip_controller:
     tank_energy_max: [10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0]
     tank_mode: smooth
     gravity_compensation: robot
+    # Real time (README "Real-time settings"): CPU 1, beside the simulator on CPU 0.
+    cpu_affinity: 1

@@ -39,10 +39,11 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 
 from harness.processes import (
-    LOOP_CPU,
+    CONTROLLER_CPU,
     RECORDER_CPU,
     RECORDER_RT_PRIORITY,
     RT_PRIORITY,
+    SIM_CPU,
     ProcessGroup,
     RosProcess,
     installed_executable,
@@ -51,6 +52,11 @@ from harness.processes import (
     wait_until,
 )
 from harness.system import SystemClient
+from lwr_sim.description import JOINT_NAMES, urdf_path
+from lwr_sim.fri import FriLink, Mode
+from lwr_sim.loop_record import LoopRecord
+from lwr_sim.sim_parameters import SimParameters
+from lwr_sim.world import read_joint_limits
 from saip_msgs.msg import SaipState
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -187,13 +193,16 @@ def read_bag(bag: Path) -> tuple[np.ndarray, dict[str, object]]:
     return np.asarray(compute) * 1e6, completeness
 
 
-def loop_args(rt: bool, cpu: int) -> list[str]:
-    """The loop ends' own real-time parameters (`saip_common.realtime`): no chrt, no taskset."""
-    return ["-p", f"thread_priority:={RT_PRIORITY if rt else 0}", "-p", f"cpu_affinity:={cpu}"]
+def loop_args(rt: bool, cpu: int, extra: list[str]) -> list[str]:
+    """The loop ends' own real-time parameters (`saip_common.realtime`): no chrt, no taskset;
+    ``extra`` parameters (name:=value) for both."""
+    return ["-p", f"thread_priority:={RT_PRIORITY if rt else 0}", "-p", f"cpu_affinity:={cpu}",
+            *(arg for item in extra for arg in ("-p", item))]
 
 
 def run_system(out: Path, duration_s: float, rt: bool, record_all: bool,
-               loop_cpus: tuple[int, int], recorder_cpu: int | None) -> dict[str, object]:
+               loop_cpus: tuple[int, int], recorder_cpu: int | None,
+               node_params: list[str]) -> dict[str, object]:
     """The three processes over DDS for duration_s; figures from the sim's record and the bag."""
     record_file, bag = out / "sim_record.json", out / "bag"
     shutil.rmtree(bag, ignore_errors=True)
@@ -204,13 +213,14 @@ def run_system(out: Path, duration_s: float, rt: bool, record_all: bool,
     with ProcessGroup(out / "logs", os.environ) as procs, SystemClient("bench_driver") as client:
         sim_cpu, controller_cpu = loop_cpus
         controller = procs.start("saip_controller", [installed_executable("saip_controller"),
-                                                     "--ros-args", *loop_args(rt, controller_cpu)])
+                                                     "--ros-args",
+                                                     *loop_args(rt, controller_cpu, node_params)])
         recorder = procs.start("recorder", [*rt_prefix(recorder_cpu, rt, RECORDER_RT_PRIORITY),
                                             sys.executable, "-m", "harness.recorder",
                                             "-o", str(bag), *topics])
         sim = procs.start("lwr_sim", [installed_executable("lwr_sim"), "--ros-args",
                                       "-p", f"loop_record_file:={record_file}",
-                                      *loop_args(rt, sim_cpu)])
+                                      *loop_args(rt, sim_cpu, node_params)])
         stats = ProcStats({"lwr_sim": sim, "saip_controller": controller,
                            "recorder": recorder})
         drive(client, time.monotonic() + duration_s, stats)
@@ -264,7 +274,36 @@ def run_floor(out: Path, duration_s: float, rt: bool, cpus: tuple[int, int]) -> 
     result = json.loads(path.read_text())
     result["processes"] = {name: stats.summary(name, result["state_rate_hz"])
                            for name in stats.samples}
+    result["fri"] = fri_replay(result.pop("round_trips_us"))
     return result
+
+
+def fri_replay(round_trips_us: list[float | None]) -> dict[str, object]:
+    """What lwr_sim's FRI link (default parameters) would make of a loop with these round
+    trips: how long the floor itself would hold command mode on this machine. An answer
+    within the cycle is in time; a later one is a miss, and its latency still counts in the
+    quality window when it arrives (as lwr_sim books it)."""
+    params = SimParameters()
+    link = FriLink(params, read_joint_limits(urdf_path(), JOINT_NAMES))
+    cycle_s, zeros = params.cycle_time, np.zeros(len(JOINT_NAMES))
+    pending: list[tuple[int, int, float]] = []  # (cycle it arrives in, its stamp, latency)
+    record = LoopRecord(cycle_s)
+    for k, rtt_us in enumerate(round_trips_us):
+        t = k * cycle_s
+        for arrival, stamp, latency in [p for p in pending if p[0] == k]:
+            link.on_command(stamp, zeros, stamp * cycle_s + latency)
+            pending.remove((arrival, stamp, latency))
+        decision = link.tick(t)
+        record.cycle_closed(decision.mode is Mode.COMMAND, t)
+        link.state_sent(k, t)
+        if rtt_us is not None:
+            latency = rtt_us * 1e-6
+            if latency < cycle_s:
+                link.on_command(k, zeros, t + latency)
+            else:
+                pending.append((k + int(latency / cycle_s), k, latency))
+    return {"command_mode_fraction": record.command_mode_fraction,
+            "first_command_after_s": record.first_command_s, "faults": link.status().faults}
 
 
 def run_inprocess(out: Path, duration_s: float, rt: bool) -> dict[str, object]:
@@ -361,10 +400,13 @@ def main() -> None:
     parser.add_argument("--inprocess-duration", type=float, default=10.0)
     parser.add_argument("--out", type=Path, default=ROOT / "out" / "bench")
     parser.add_argument("--no-rt", action="store_true", help="default scheduling")
-    parser.add_argument("--loop-cpus", type=int, nargs=2, default=(LOOP_CPU, LOOP_CPU),
+    parser.add_argument("--loop-cpus", type=int, nargs=2, default=(SIM_CPU, CONTROLLER_CPU),
                         metavar=("SIM", "CONTROLLER"), help="CPU of each loop end (-1: any)")
-    parser.add_argument("--recorder-cpu", type=int, default=RECORDER_CPU, help="-1: any")
+    parser.add_argument("--recorder-cpu", type=int, default=-1 if RECORDER_CPU is None
+                        else RECORDER_CPU, help="-1: any")
     parser.add_argument("--floor-duration", type=float, default=20.0)
+    parser.add_argument("--node-param", action="append", default=[], metavar="NAME:=VALUE",
+                        help="a parameter for both loop nodes (repeatable)")
     parser.add_argument("--record-all", action="store_true", help="recorder -a (every topic)")
     parser.add_argument("--skip-references", action="store_true",
                         help="only the system run (no floor, inprocess, baseline)")
@@ -375,7 +417,7 @@ def main() -> None:
     if not args.no_rt and not rt:
         print("bench: SCHED_FIFO not permitted here; default scheduling")
     result = run_system(out, args.duration, rt, args.record_all, tuple(args.loop_cpus),
-                        None if args.recorder_cpu < 0 else args.recorder_cpu)
+                        None if args.recorder_cpu < 0 else args.recorder_cpu, args.node_param)
     if not args.skip_references:
         result["floor"] = run_floor(out, args.floor_duration, rt, tuple(args.loop_cpus))
         result["inprocess"] = run_inprocess(out, args.inprocess_duration, rt)

@@ -187,6 +187,7 @@ def floor_role(role: str, out: Path | None, duration_s: float, cpu: int, priorit
         time.sleep(1.0)  # the answering side's publisher matched too
         zeros = np.zeros(7)
         latency, cycles, late = Histogram(), 0, 0
+        round_trips: list[float | None] = []  # [µs] of every cycle, None: no answer
         start = time.monotonic()
         slot = start + CYCLE_S
         while (now := time.monotonic()) - start < duration_s:
@@ -197,6 +198,7 @@ def floor_role(role: str, out: Path | None, duration_s: float, cpu: int, priorit
             answered = sub.take(0.05) is not None
             t1 = time.monotonic()
             cycles += 1
+            round_trips.append((t1 - t0) * 1e6 if answered else None)
             if answered:
                 latency.add((t1 - t0) * 1e6)
             late += (not answered) or t1 - slot > CYCLE_S
@@ -204,8 +206,8 @@ def floor_role(role: str, out: Path | None, duration_s: float, cpu: int, priorit
             if slot < t1:  # overran: the next slot after now, no burst
                 slot = t1 + CYCLE_S - (t1 - start) % CYCLE_S
         if out is not None:
-            out.write_text(json.dumps(summary(latency, Histogram(), cycles,
-                                              time.monotonic() - start, late)))
+            result = summary(latency, Histogram(), cycles, time.monotonic() - start, late)
+            out.write_text(json.dumps({**result, "round_trips_us": round_trips}))
     finally:
         sub.destroy()
         node.destroy_node()

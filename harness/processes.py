@@ -28,10 +28,11 @@ RT_PRIORITY = 50  # SCHED_FIFO priority of the real-time nodes (below the kernel
 # The recorder's: below the loop ends, above everything under normal scheduling, so that it
 # is never starved for long beside two SCHED_FIFO processes.
 RECORDER_RT_PRIORITY = 40
-# Where the real-time runs put the processes (docs/performance.md): both loop ends on one CPU,
-# so a state and its command never pay a cross-CPU wake-up, the recorder on the other.
-LOOP_CPU = 0
-RECORDER_CPU = 1
+# Where the real-time runs put the processes (docs/performance.md: one CPU for both loop ends
+# would spare a cross-CPU wake-up per message, but their work per cycle does not fit one CPU
+# yet): the simulator on CPU 0, the controller on CPU 1, the recorder wherever it fits.
+SIM_CPU, CONTROLLER_CPU = 0, 1
+RECORDER_CPU = None
 STOP_TIMEOUT_S = 10.0
 T = TypeVar("T")
 

@@ -27,10 +27,11 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from harness.processes import (
+    CONTROLLER_CPU,
     INSTALL,
-    LOOP_CPU,
     RECORDER_CPU,
     RECORDER_RT_PRIORITY,
+    SIM_CPU,
     ProcessGroup,
     WaitTimeoutError,
     installed_executable,
@@ -116,10 +117,11 @@ def node_args(scenario: Scenario, clock_mode: str, loop_record: Path | None = No
                      for arg in ("-p", f"{name}:=1")]
         # a lockstep loop runs flat out: under SCHED_FIFO it would crowd out the recorder
         controller_args += ["-p", "thread_priority:=0"]
-    else:  # both loop ends on one CPU (docs/performance.md)
-        for args, node in ((sim_args, "lwr_sim"), (controller_args, "saip_controller")):
-            if "cpu_affinity" not in (scenario.sim if node == "lwr_sim" else scenario.controller):
-                args += ["-p", f"cpu_affinity:={LOOP_CPU}"]
+    else:  # the placement `make bench` measured best (harness.processes)
+        for args, params, cpu in ((sim_args, scenario.sim, SIM_CPU),
+                                  (controller_args, scenario.controller, CONTROLLER_CPU)):
+            if "cpu_affinity" not in params:
+                args += ["-p", f"cpu_affinity:={cpu}"]
     return sim_args, controller_args
 
 

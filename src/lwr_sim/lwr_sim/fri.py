@@ -157,11 +157,16 @@ _DROP_LEVELS = {"UNACCEPTABLE": Quality.UNACCEPTABLE, "BAD": Quality.BAD}
 
 
 class LatencyWindow:
-    """The last ``size`` cycles' in-time flags and latencies, with running sums.
+    """The last ``size`` cycles' in-time flags and latencies, with running sums of the
+    latencies of the answers that came in time.
 
     Why: the quality is judged every cycle; a pass of numpy over the window each time cost
     the simulator's cycle more than its physics (docs/performance.md). Sums are kept in
-    integer nanoseconds, so they never drift however long the run.
+    integer nanoseconds, so they never drift however long the run. A late answer's latency is
+    kept for the statistics (p50, p99, max) but not summed: the KRC never used that answer, the
+    cycle is a miss (answer rate), and counting its milliseconds into the latency mean and
+    jitter as well would judge one stall twice (docs/performance.md: one 5 ms stall of this
+    VM then dropped even the floor loop out of command mode).
     """
 
     def __init__(self, size: int) -> None:
@@ -176,13 +181,14 @@ class LatencyWindow:
         self.answered += in_time - self.in_time[slot]
         self.in_time[slot] = in_time
 
-    def set_latency(self, slot: int, latency: float) -> None:
-        """Latency [s] of a slot's cycle; NaN clears it."""
+    def set_latency(self, slot: int, latency: float, in_time: bool = True) -> None:
+        """Latency [s] of the answer to a slot's cycle, in the sums if ``in_time``; NaN
+        clears it."""
         old = self._latency_ns[slot]
         if old is not None:
             self._n, self._sum_ns, self._square_ns = (self._n - 1, self._sum_ns - old,
                                                       self._square_ns - old * old)
-        new = None if math.isnan(latency) else round(latency * 1e9)
+        new = None if math.isnan(latency) or not in_time else round(latency * 1e9)
         if new is not None:
             self._n, self._sum_ns, self._square_ns = (self._n + 1, self._sum_ns + new,
                                                       self._square_ns + new * new)
@@ -190,7 +196,7 @@ class LatencyWindow:
         self.latency[slot] = latency
 
     def mean_and_jitter(self) -> tuple[float, float]:
-        """Mean and standard deviation [s] of the window's latencies; inf if it has none."""
+        """Mean and standard deviation [s] of the window's in-time latencies; inf if none."""
         n = self._n
         if n == 0:
             return math.inf, math.inf
@@ -270,7 +276,7 @@ class FriLink:
         if stamp != self._pending:
             self._counts["late"] += 1
             if self._cycle - cycle < self._window.size:  # its slot is not reused yet
-                self._window.set_latency(cycle % self._window.size, latency)
+                self._window.set_latency(cycle % self._window.size, latency, in_time=False)
             return CommandVerdict.LATE
         if self._answer is not None:
             self._counts["duplicates"] += 1

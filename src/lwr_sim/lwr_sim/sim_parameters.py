@@ -75,7 +75,8 @@ class SimParameters:
         "mode.", minimum=1, maximum=100000)
     quality_window: int = _param(
         100, _I, "cycles", "Cycles over which answer rate, latency and jitter are computed "
-        "(FRI: last 100 packets).", minimum=10, maximum=10000)
+        "(FRI: last 100 packets); latency and jitter of the answers in time (a late one is a "
+        "miss).", minimum=10, maximum=10000)
     quality_drop_level: str = _param(
         "UNACCEPTABLE", _S, "", "In command mode, a quality at or below this level forces "
         "monitor mode and brakes.", allowed=("UNACCEPTABLE", "BAD"))

@@ -189,11 +189,14 @@ def test_late_answer_counts_as_miss_but_its_latency_is_recorded() -> None:
     link.state_sent("late", driver.cycle * T)
     decision = link.tick((driver.cycle + 1) * T)
     assert decision.bridged
+    before = link.status()
     verdict = link.on_command("late", TAU, (driver.cycle + 1.5) * T)
     assert verdict is CommandVerdict.LATE
     status = link.status()
     assert status.late == 1
     assert status.latency_max == pytest.approx(1.5 * T)
+    # a miss already: it does not count again in the latency mean and jitter of the quality
+    assert (status.latency_mean, status.jitter) == (before.latency_mean, before.jitter)
 
 
 def test_saturation_at_axis_effort_limits() -> None:
@@ -319,15 +322,19 @@ def test_core_modules_do_not_import_ros() -> None:
 
 
 def test_the_window_sums_equal_a_pass_over_the_window() -> None:
-    """The running latency sums (O(1) a cycle) give numpy's mean and std of the window."""
+    """The running latency sums (O(1) a cycle) give numpy's mean and std of the window's
+    in-time answers."""
 
     rng = np.random.default_rng(7)
     window = LatencyWindow(10)
     for _ in range(2000):
         slot = int(rng.integers(10))
-        window.set_latency(slot, math.nan if rng.random() < 0.2 else rng.uniform(0.0, 2e-3))
-        window.set_in_time(slot, bool(rng.random() < 0.7))
-        finite = window.finite_latencies()
+        in_time = bool(rng.random() < 0.7)
+        window.set_latency(slot, math.nan if rng.random() < 0.2 else rng.uniform(0.0, 2e-3),
+                           in_time=in_time)
+        window.set_in_time(slot, in_time)
+        finite = np.array([v for v, t in zip(window.latency, window.in_time, strict=True)
+                           if t and not math.isnan(v)])
         mean, jitter = window.mean_and_jitter()
         assert window.answered == sum(window.in_time)
         if finite.size:

@@ -181,7 +181,8 @@ def start_realtime(node: Node, priority_waived: str | None = None) -> None:
     logger.info(
         f"real time: {f'SCHED_FIFO {report.priority}' if report.priority else 'normal scheduler'}"
         f", CPUs {list(report.cpus)}, {report.threads} threads, memory "
-        f"{'locked' if report.memory_locked else 'not locked'}"
+        f"{'locked' if report.memory_locked else 'not locked'}, idle wake-up latency "
+        f"{'system default' if report.dma_latency_us is None else f'{report.dma_latency_us} µs'}"
     )
 
 

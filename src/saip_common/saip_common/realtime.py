@@ -22,6 +22,9 @@ from dataclasses import dataclass
 from saip_common.schema import ParamType, Schema, param
 
 _PR_SET_TIMERSLACK = 29
+CPU_DMA_LATENCY = "/dev/cpu_dma_latency"
+# The PM QoS request lives as long as its file stays open: one per process, kept here.
+_dma_latency_request: int | None = None
 _MCL_CURRENT, _MCL_FUTURE = 1, 2
 
 
@@ -36,8 +39,8 @@ class RealtimeParameters:
         "scheduler.", minimum=0, maximum=99, read_only=True)
     cpu_affinity: int = param(
         -1, ParamType.INTEGER, "CPU",
-        "CPU every thread of the node runs on (both loop ends on one CPU spare a cross-CPU "
-        "wake-up per message, docs/performance.md); -1: any CPU.",
+        "CPU every thread of the node runs on; -1: any CPU. config/ puts the simulator on 0 and "
+        "the controller on 1, the placement make bench measured best (docs/performance.md).",
         minimum=-1, maximum=1023, read_only=True)
     timer_slack: int = param(
         1, ParamType.INTEGER, "ns",
@@ -49,6 +52,13 @@ class RealtimeParameters:
         True, ParamType.BOOL, "",
         "Lock the process' memory in RAM (mlockall), so no page fault stalls a cycle, as "
         "ros2_control's lock_memory.", read_only=True)
+    cpu_dma_latency: int = param(
+        0, ParamType.INTEGER, "µs",
+        "Wake-up latency the CPUs' idle states may have while the node runs (Linux PM QoS, "
+        "/dev/cpu_dma_latency, as cyclictest sets it): 0 keeps idle CPUs polling, which in "
+        "make bench here cut the loop's CPU per cycle and its latency by a third or more "
+        "(docs/performance.md); it applies to the whole machine while the node runs, and costs "
+        "power; -1: leave the system's.", minimum=-1, maximum=10_000_000, read_only=True)
 
     def __post_init__(self) -> None:
         SCHEMA.check(self)
@@ -65,6 +75,7 @@ class RealtimeReport:
     cpus: tuple[int, ...]  # CPUs the threads may run on
     threads: int  # threads the settings were applied to
     memory_locked: bool
+    dma_latency_us: int | None  # the idle-state latency requested, None: the system's
     warnings: tuple[str, ...]  # one line per refused setting
 
 
@@ -94,38 +105,71 @@ def apply_realtime(
     """
     warnings: list[str] = []
     tids = _threads()
-    if params.cpu_affinity >= 0:
-        allowed = os.sched_getaffinity(0)
-        if params.cpu_affinity in allowed:
-            _for_each(tids, lambda tid: os.sched_setaffinity(tid, {params.cpu_affinity}))
-        else:
-            warnings.append(f"cpu_affinity {params.cpu_affinity} is not among this process' "
-                            f"CPUs {sorted(allowed)}: running on any of them")
-    priority = 0
-    if params.thread_priority > 0:
-        fifo = os.sched_param(params.thread_priority)
-        try:
-            _for_each(tids, lambda tid: os.sched_setscheduler(tid, os.SCHED_FIFO, fifo))
-            priority = params.thread_priority
-        except PermissionError:  # all or none: a half-real-time process starves its own threads
-            normal = os.sched_param(0)
-            _for_each(tids, lambda tid: os.sched_setscheduler(tid, os.SCHED_OTHER, normal))
-            warnings.append(f"SCHED_FIFO {params.thread_priority} not permitted (needs root, "
-                            "CAP_SYS_NICE or an rtprio limit): normal scheduler")
+    _pin(tids, params.cpu_affinity, warnings)
+    priority = _schedule(tids, params.thread_priority, warnings)
     libc = _libc()
     if params.timer_slack > 0:
         libc.prctl(_PR_SET_TIMERSLACK, ctypes.c_ulong(params.timer_slack), 0, 0, 0)
-    memory_locked = False
-    if params.lock_memory:
-        if libc.mlockall(_MCL_CURRENT | _MCL_FUTURE) == 0:
-            memory_locked = True
+    memory_locked = params.lock_memory and _lock_memory(libc, warnings)
+    dma_latency = None
+    if params.cpu_dma_latency >= 0:
+        if _request_dma_latency(params.cpu_dma_latency):
+            dma_latency = params.cpu_dma_latency
         else:
-            code = ctypes.get_errno()
-            warnings.append(f"lock_memory: mlockall failed ({errno.errorcode.get(code, code)}; "
-                            "raise the memlock limit): memory not locked")
-    if warn is not None:
-        for line in warnings:
-            warn(line)
+            warnings.append(f"cpu_dma_latency: {CPU_DMA_LATENCY} not writable (needs root): "
+                            "idle CPUs keep the system's wake-up latency")
+    for line in warnings if warn is not None else ():
+        warn(line)
     return RealtimeReport(priority=priority, cpus=tuple(sorted(os.sched_getaffinity(0))),
                           threads=len(tids), memory_locked=memory_locked,
-                          warnings=tuple(warnings))
+                          dma_latency_us=dma_latency, warnings=tuple(warnings))
+
+
+def _pin(tids: list[int], cpu: int, warnings: list[str]) -> None:
+    if cpu < 0:
+        return
+    allowed = os.sched_getaffinity(0)
+    if cpu in allowed:
+        _for_each(tids, lambda tid: os.sched_setaffinity(tid, {cpu}))
+    else:
+        warnings.append(f"cpu_affinity {cpu} is not among this process' CPUs "
+                        f"{sorted(allowed)}: running on any of them")
+
+
+def _schedule(tids: list[int], priority: int, warnings: list[str]) -> int:
+    """SCHED_FIFO ``priority`` for every thread, or none of them; the priority in force."""
+    if priority <= 0:
+        return 0
+    fifo = os.sched_param(priority)
+    try:
+        _for_each(tids, lambda tid: os.sched_setscheduler(tid, os.SCHED_FIFO, fifo))
+    except PermissionError:  # all or none: a half-real-time process starves its own threads
+        normal = os.sched_param(0)
+        _for_each(tids, lambda tid: os.sched_setscheduler(tid, os.SCHED_OTHER, normal))
+        warnings.append(f"SCHED_FIFO {priority} not permitted (needs root, CAP_SYS_NICE or "
+                        "an rtprio limit): normal scheduler")
+        return 0
+    return priority
+
+
+def _lock_memory(libc: ctypes.CDLL, warnings: list[str]) -> bool:
+    if libc.mlockall(_MCL_CURRENT | _MCL_FUTURE) == 0:
+        return True
+    code = ctypes.get_errno()
+    warnings.append(f"lock_memory: mlockall failed ({errno.errorcode.get(code, code)}; raise "
+                    "the memlock limit): memory not locked")
+    return False
+
+
+def _request_dma_latency(latency_us: int) -> bool:
+    """Hold a PM QoS request for ``latency_us`` for the rest of the process' life."""
+    global _dma_latency_request  # noqa: PLW0603 - the request is the process' own resource
+    try:
+        fd = os.open(CPU_DMA_LATENCY, os.O_WRONLY)
+    except OSError:
+        return False
+    os.write(fd, latency_us.to_bytes(4, "little", signed=True))
+    if _dma_latency_request is not None:
+        os.close(_dma_latency_request)
+    _dma_latency_request = fd
+    return True

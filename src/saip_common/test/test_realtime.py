@@ -11,6 +11,7 @@ import os
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import pytest
 
@@ -23,13 +24,13 @@ CHILD = textwrap.dedent("""
     if {drop_root}:
         os.setgid(65534); os.setuid(65534)  # nobody: no CAP_SYS_NICE, a small memlock limit
     gate = threading.Event()
-    worker = threading.Thread(target=gate.wait)  # started before: like the DDS threads
+    worker = threading.Thread(target=gate.wait, daemon=True)  # started before, as DDS's
     worker.start()
     report = apply_realtime(RealtimeParameters(**{params}))
     tids = [int(t) for t in os.listdir("/proc/self/task")]
     print(json.dumps({{
         "priority": report.priority, "cpus": report.cpus, "threads": report.threads,
-        "warnings": report.warnings,
+        "warnings": report.warnings, "dma_latency_us": report.dma_latency_us,
         "policies": sorted({{os.sched_getscheduler(t) for t in tids}}),
         "affinities": sorted({{tuple(sorted(os.sched_getaffinity(t))) for t in tids}}),
     }}))
@@ -39,8 +40,10 @@ CHILD = textwrap.dedent("""
 
 def run_child(params: dict[str, object], drop_root: bool = False) -> dict[str, object]:
     code = CHILD.format(params=params, drop_root=drop_root)
+    source = str(Path(__file__).resolve().parents[1])  # this tree's saip_common, not install/
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([source, os.environ.get("PYTHONPATH", "")])}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True, timeout=60)
+                         check=True, timeout=60, env=env)
     return json.loads(out.stdout)
 
 
@@ -62,15 +65,18 @@ def test_out_of_range_settings_are_refused_by_the_schema() -> None:
 @pytest.mark.skipif(not fifo_permitted(), reason="SCHED_FIFO not permitted here")
 def test_priority_and_cpu_reach_every_thread_started_before() -> None:
     cpu = min(os.sched_getaffinity(0))
-    got = run_child({"thread_priority": 10, "cpu_affinity": cpu, "lock_memory": False})
+    got = run_child({"thread_priority": 10, "cpu_affinity": cpu, "lock_memory": False,
+                     "cpu_dma_latency": 0})
     assert got["warnings"] == []
+    assert got["dma_latency_us"] == 0
     assert got["priority"] == 10 and got["threads"] >= 2
     assert got["policies"] == [os.SCHED_FIFO]
     assert got["affinities"] == [[cpu]]
 
 
 def test_a_cpu_outside_the_cpu_set_is_a_warning_and_no_pinning() -> None:
-    got = run_child({"thread_priority": 0, "cpu_affinity": 1023, "lock_memory": False})
+    got = run_child({"thread_priority": 0, "cpu_affinity": 1023, "lock_memory": False,
+                     "cpu_dma_latency": -1})
     assert len(got["warnings"]) == 1 and "cpu_affinity 1023" in got["warnings"][0]
     assert got["affinities"] == [sorted(os.sched_getaffinity(0))]
     assert got["policies"] == [os.SCHED_OTHER]
@@ -78,8 +84,11 @@ def test_a_cpu_outside_the_cpu_set_is_a_warning_and_no_pinning() -> None:
 
 @pytest.mark.skipif(os.geteuid() != 0, reason="needs root to drop to an unprivileged user")
 def test_without_permission_the_node_runs_on_the_normal_scheduler() -> None:
-    got = run_child({"thread_priority": 50, "cpu_affinity": -1, "lock_memory": True},
+    got = run_child({"thread_priority": 50, "cpu_affinity": -1, "lock_memory": True,
+                     "cpu_dma_latency": 0},
                     drop_root=True)
     assert got["priority"] == 0
     assert got["policies"] == [os.SCHED_OTHER]  # all or none
     assert any("SCHED_FIFO 50 not permitted" in w for w in got["warnings"])
+    assert any("cpu_dma_latency" in w for w in got["warnings"])
+    assert got["dma_latency_us"] is None

@@ -38,10 +38,12 @@ uint64 faults              # times the link dropped to MONITOR mode
 
 float64 answer_rate        # share of cycles answered in time [0..1]
 float64 miss_rate          # share of cycles missed [0..1]
-# Command latency: state published -> its command received [s].
+# Command latency: state published -> its command received [s], over the quality window:
+# the mean (and the jitter) of the answers that came in time, as the quality judges them;
+# p50, p99 and max of every answer, late ones included.
 float64 latency_mean
 float64 latency_p50
 float64 latency_p99
 float64 latency_max
-# Standard deviation of the latency [s].
+# Standard deviation of the in-time answers' latency [s].
 float64 jitter
