@@ -1,18 +1,23 @@
 """Per-call cost of the per-cycle messages, rclpy's way against saip_common.cdr's: µs per call.
 
-A script that prints figures, not a timed test. For a 7-joint sensor_msgs/JointState and
-saip_msgs/TorqueCommand it times, in this process, with the collector off (as in the nodes'
-hot loops, `saip_common.hot_loop.GcPacer`):
+A script that prints figures, not a timed test. For a 7-joint sensor_msgs/JointState,
+saip_msgs/TorqueCommand and saip_msgs/SaipState it times, in this process, with the collector
+off (as in the nodes' hot loops, `saip_common.hot_loop.GcPacer`):
 
 - ``rclpy.serialization.serialize_message`` / ``deserialize_message`` against the codec's
   ``encode`` and ``decode`` (the fast path: the expected names) and the general decoder:
   the mean over ``--calls`` calls, best and median of ``--repeat`` such batches;
+- for a SaipState of one real step of the controller core: the message filled as the node did
+  before ~/state went raw (`state_values` written field by field into a preallocated message,
+  as the former ``fill_state``) and ``serialize_message``, against ``state_values`` and
+  `SaipStateEncoder.encode`; and each part alone;
 - through one publisher and one subscription of this process (wait set + take, as
   `saip_common.hot_loop.HotSubscription`): ``take_message(type, False)`` against
   ``take_message(type, True)`` + decode, and ``publish(msg)`` after writing the message's
   arrays (as lwr_sim does) against ``publish(encode(...))``: p50/p99 of single calls.
 
-It measures the source tree (``src/saip_common``), not an installed copy. It needs ROS
+It measures the source tree (``src/saip_common``, ``src/saip_controller``), not an installed
+copy. It needs ROS
 (``source env.sh``) and runs on its own ROS domain, localhost only. Usage:
 
     python -m harness.bench_cdr [--calls 20000] [--repeat 7] [--messages 5000]
@@ -32,7 +37,8 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT / "src" / "saip_common")]
+sys.path[:0] = [str(ROOT / "src" / package) for package in ("saip_common", "saip_controller",
+                                                             "lwr_sim")]
 # One domain of its own (as harness.bench), set before rclpy reads it.
 os.environ.update({"ROS_DOMAIN_ID": str(101 + os.getpid() % 100),
                    "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
@@ -45,15 +51,26 @@ from rclpy.signals import SignalHandlerOptions  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 import saip_common.cdr  # noqa: E402
+from lwr_sim.description import urdf_path  # noqa: E402
 from saip_common.cdr import (  # noqa: E402
+    Field,
     JointStateDecoder,
     JointStateEncoder,
+    SaipStateEncoder,
     TorqueCommandDecoder,
     TorqueCommandEncoder,
     decode_joint_state,
     decode_torque_command,
 )
-from saip_msgs.msg import TorqueCommand  # noqa: E402
+from saip_controller.core import (  # noqa: E402
+    RobotModel,
+    SaipController,
+    SaipOutput,
+    SaipParameters,
+    SaipTarget,
+)
+from saip_controller.messages import pose_values, state_values  # noqa: E402
+from saip_msgs.msg import SaipState, TorqueCommand  # noqa: E402
 
 NAMES = tuple(f"lwr_arm_{i}_joint" for i in range(7))
 FRAME_ID = "world"
@@ -107,6 +124,78 @@ def codec_lines(calls: int, repeat: int) -> list[str]:
         for label, call in ops:
             best, median = batch_us(call, calls, repeat)
             lines.append(f"  {label:38s} {best:6.2f} / {median:6.2f}")
+    return lines
+
+
+def saip_output() -> tuple[SaipOutput, np.ndarray]:
+    """One step of the real core from a moving state towards a pose 0.2 rad away; its target."""
+    model = RobotModel(urdf_path())
+    q = np.array([0.3, 0.5, -0.2, 1.2, 0.1, -0.6, 0.2])
+    H_d0 = model.compute(q + 0.2, np.zeros(7)).H_t0
+    out = SaipController(model, SaipParameters()).step(q, np.full(7, 0.3), SaipTarget(H_d0),
+                                                       1e-3)
+    return out, H_d0
+
+
+class StateMessage:
+    """A SaipState built once and written in place each cycle, as the node did before ~/state
+    went raw: sequences assigned as lists, nested messages primitive by primitive."""
+
+    def __init__(self, frame_id: str) -> None:
+        self.msg = SaipState(name=list(NAMES))
+        self.msg.header.frame_id = frame_id
+        self._leaves = {name: leaves(getattr(self.msg, name)) for name, kind in
+                        SaipState.get_fields_and_field_types().items() if "/" in kind}
+
+    def fill(self, sec: int, nanosec: int, fields: dict[str, Field]) -> SaipState:
+        """The message stamped (sec, nanosec) with `fields` by name."""
+        msg = self.msg
+        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+        for name, value in fields.items():
+            parts = self._leaves.get(name)
+            if parts is None:
+                setattr(msg, name, value)
+                continue
+            for (owner, attribute), item in zip(parts, value, strict=True):  # type: ignore[arg-type]
+                setattr(owner, attribute, item)
+        return msg
+
+
+def leaves(msg: object) -> list[tuple[object, str]]:
+    """(message, attribute) of each primitive of a nested message, depth first in field order."""
+    found = []
+    for name, kind in msg.get_fields_and_field_types().items():  # type: ignore[attr-defined]
+        found += leaves(getattr(msg, name)) if "/" in kind else [(msg, name)]
+    return found
+
+
+def state_lines(calls: int, repeat: int) -> list[str]:
+    """~/state's cycle: fill the message + serialize_message against state_values + encode."""
+    out, H_d0 = saip_output()
+    target_pose = pose_values(H_d0)  # once per target, in both ways
+    params = SaipParameters()
+    message, encoder = StateMessage(FRAME_ID), SaipStateEncoder(SaipState, NAMES, FRAME_ID)
+
+    def fields() -> dict[str, Field]:
+        values = state_values(out, params.e_max, params.p_max)
+        values["target_pose"], values["compute_time"] = target_pose, 1e-4
+        return values
+
+    values = fields()
+    filled = message.fill(1, 2, values)
+    ops = [
+        ("fill message + serialize_message", lambda: serialize_message(message.fill(1, 2,
+                                                                                 fields()))),
+        ("state_values + SaipStateEncoder.encode", lambda: encoder.encode(1, 2, fields())),
+        ("  state_values (in both)", fields),
+        ("  fill message", lambda: message.fill(1, 2, values)),
+        ("  serialize_message", lambda: serialize_message(filled)),
+        ("  SaipStateEncoder.encode", lambda: encoder.encode(1, 2, values)),
+    ]
+    lines = [f"SaipState, 7 joints ({calls} calls x {repeat}): best / median µs per call"]
+    for label, call in ops:
+        best, median = batch_us(call, calls, repeat)
+        lines.append(f"  {label:38s} {best:6.2f} / {median:6.2f}")
     return lines
 
 
@@ -220,7 +309,8 @@ def main() -> None:
     gc.collect()
     gc.disable()
     try:
-        lines = codec_lines(args.calls, args.repeat) + take_lines(node, args.messages)
+        lines = (codec_lines(args.calls, args.repeat) + state_lines(args.calls, args.repeat)
+                 + take_lines(node, args.messages))
     finally:
         gc.enable()
         node.destroy_node()

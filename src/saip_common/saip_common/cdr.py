@@ -1,4 +1,5 @@
-"""Hand-written CDR for the two per-cycle messages: sensor_msgs/JointState, saip_msgs/TorqueCommand.
+"""Hand-written CDR for the per-cycle messages: sensor_msgs/JointState, saip_msgs/TorqueCommand,
+and the encoder of saip_msgs/SaipState (`SaipStateEncoder`).
 
 Why: the 1 kHz loop is CPU-bound, and rclpy's message path is a large part of it. Taking a
 message as a Python object (``take_message(type, False)``) or publishing one converts every
@@ -11,7 +12,9 @@ masked integer and views the doubles in place. Measured (``python -m harness.ben
 7 joints, one process, p50 of two runs on a loaded 2-core machine): a JointState costs
 4.4-4.7 µs to publish raw instead of 8.0-11.8 µs, and 5.0-5.3 µs to take raw and decode
 instead of 12.0-17.2 µs: ~10 µs less per message; a TorqueCommand 3.9 + 4.2-4.3 µs instead
-of 7.0-7.6 + 10.4-11.0 µs: ~9 µs less.
+of 7.0-7.6 + 10.4-11.0 µs: ~9 µs less. A SaipState (one step of the real core, 7 joints) goes
+from the step's output to bytes in 11.9 µs (``state_values`` + `SaipStateEncoder.encode`, 4.0 of
+it the encode) instead of 32.6 µs (the message filled + ``serialize_message``), hot caches.
 
 Format: XCDR1 (plain CDR) as rmw_fastrtps writes it: a 4-byte encapsulation header
 ``00 01 00 00`` (CDR little-endian, options ignored on reading), then the fields with each
@@ -37,8 +40,9 @@ the bytes (unaligned in memory, fine for numpy); copy them to keep them past the
 
 from __future__ import annotations
 
+import importlib
 import struct
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -340,3 +344,118 @@ class TorqueCommandEncoder(_Encoder):
     def encode(self, sec: int, nanosec: int, effort: Values) -> bytes:
         """The command stamped (sec, nanosec) with one effort per joint."""
         return self._write(sec, nanosec, (effort,))
+
+
+# Primitive field types (rosidl's names, as get_fields_and_field_types() gives them) and their
+# struct codes; CDR aligns each to its own size.
+_PRIMITIVES = {"boolean": "?", "octet": "B", "uint8": "B", "int8": "b", "uint16": "H",
+               "int16": "h", "uint32": "I", "int32": "i", "uint64": "Q", "int64": "q",
+               "float": "f", "double": "d"}
+_PREFIX_FIELDS = (("header", "std_msgs/Header"), ("name", "sequence<string>"))
+
+# One field's value for `SaipStateEncoder.encode`: a primitive, a sequence of one value per joint,
+# or a nested message's primitives flat, in their fields' order (a Pose: x, y, z, qx, qy, qz, qw).
+Field = float | bool | Sequence[float] | Sequence[bool]
+
+
+def _nested_primitives(type_name: str, path: str) -> list[str]:
+    """The struct codes of a nested message type's primitives, depth first in field order;
+    TypeError for anything of variable size (strings, sequences), which a fixed layout cannot
+    hold."""
+    package, _, name = type_name.partition("/")
+    msg_class = getattr(importlib.import_module(f"{package}.msg"), name)
+    codes = []
+    for field, kind in msg_class.get_fields_and_field_types().items():
+        if kind in _PRIMITIVES:
+            codes.append(_PRIMITIVES[kind])
+        elif "/" in kind and "<" not in kind and "[" not in kind:
+            codes += _nested_primitives(kind, f"{path}.{field}")
+        else:
+            raise TypeError(f"{path}.{field}: {kind} has no fixed size")
+    return codes
+
+
+class _Plan(NamedTuple):
+    """How encode() flattens one field: `size` values (None: one primitive), after the count
+    of a sequence if `counted`."""
+
+    name: str
+    size: int | None
+    counted: bool
+
+
+class SaipStateEncoder:
+    """Message bytes for fixed joint names and frame_id, ready for publish(): saip_msgs/SaipState,
+    or any message of a header, a string[] name and then fields of fixed size.
+
+    The layout is read from the message class (``get_fields_and_field_types()``, nested types
+    imported by name), so a field added to the .msg changes it, and `encode` refuses values
+    that do not name every field after header and name: primitives, sequences of one value per
+    joint, nested messages of primitives. Fixed names and lengths fix every offset after the
+    constant prefix, so the body is one `struct.Struct` (its padding as ``x``) packed per call.
+    The class is an argument so that this module imports without ROS.
+    """
+
+    def __init__(self, msg_class: type, names: Sequence[str], frame_id: str = "") -> None:
+        self.names = tuple(names)
+        n = len(self.names)
+        fields = list(msg_class.get_fields_and_field_types().items())
+        if tuple(fields[:2]) != _PREFIX_FIELDS:
+            raise TypeError(f"{msg_class.__name__} does not start with {_PREFIX_FIELDS}")
+        self._buf = bytearray(_prefix(frame_id, self.names))
+        at, fmt, plan = len(self._buf), ["<"], []
+
+        def put(code: str, count: int = 1) -> None:
+            nonlocal at
+            size = struct.calcsize(code)
+            gap = _pad(at, size)
+            fmt.append(f"{gap}x" * bool(gap) + f"{count}" * (count > 1) + code)
+            at += gap + count * size
+
+        for name, kind in fields[2:]:
+            element = kind.removeprefix("sequence<").removesuffix(">")
+            if kind in _PRIMITIVES:
+                put(_PRIMITIVES[kind])
+                plan.append(_Plan(name=name, size=None, counted=False))
+            elif kind.startswith("sequence<") and element in _PRIMITIVES:
+                put("I")
+                if n:  # an empty sequence has no alignment gap
+                    put(_PRIMITIVES[element], n)
+                plan.append(_Plan(name=name, size=n, counted=True))
+            elif "/" in kind and "<" not in kind and "[" not in kind:
+                codes = _nested_primitives(kind, name)
+                for code in codes:
+                    put(code)
+                plan.append(_Plan(name=name, size=len(codes), counted=False))
+            else:
+                raise TypeError(f"{name}: {kind} has no fixed size")
+        self.fields = tuple(item.name for item in plan)
+        self._keys = frozenset(self.fields)
+        self._plan = tuple(plan)
+        self._body = struct.Struct("".join(fmt))
+        self._body_at = len(self._buf)
+        self._buf += bytes(self._body.size)
+
+    def encode(self, sec: int, nanosec: int, fields: Mapping[str, Field]) -> bytes:
+        """The message stamped (sec, nanosec) with `fields` by name: every field of `fields`
+        (the attribute) exactly; ValueError for another set, a wrong length or a value that
+        does not fit its type."""
+        if fields.keys() != self._keys:
+            raise ValueError(f"fields {sorted(fields.keys() ^ self._keys)} missing or unknown")
+        args: list[Field] = []
+        for name, size, counted in self._plan:
+            value = fields[name]
+            if size is None:
+                args.append(value)
+                continue
+            if len(value) != size:  # type: ignore[arg-type]
+                raise ValueError(f"{name}: {len(value)} values, not {size}")  # type: ignore[arg-type]
+            if counted:
+                args.append(size)
+            args += value  # type: ignore[arg-type]
+        try:
+            _STAMP.pack_into(self._buf, ORIGIN, sec, nanosec)
+            self._body.pack_into(self._buf, self._body_at, *args)
+        except struct.error as exc:
+            raise ValueError(f"a value does not fit its field: {exc}") from None
+        return bytes(self._buf)

@@ -30,12 +30,13 @@ from saip_common.cdr import (
     CdrError,
     JointStateDecoder,
     JointStateEncoder,
+    SaipStateEncoder,
     TorqueCommandDecoder,
     TorqueCommandEncoder,
     decode_joint_state,
     decode_torque_command,
 )
-from saip_msgs.msg import TorqueCommand
+from saip_msgs.msg import SaipState, TorqueCommand
 
 SETTINGS = settings(derandomize=True, max_examples=150, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow])
@@ -209,6 +210,173 @@ def test_encoder_refuses_wrong_sizes_and_stamps_it_cannot_write() -> None:
         encoder.encode(2**31, 0, np.zeros(7), np.zeros(7), np.zeros(7))
     with pytest.raises(ValueError, match="stamp"):
         TorqueCommandEncoder(LWR).encode(0, -1, np.zeros(7))
+
+
+# --- SaipStateEncoder: a layout read from the message class -------------------------------------
+
+# What `reference_message` writes: rosidl's primitive names and their struct codes.
+CODES = {"boolean": "?", "int32": "i", "uint32": "I", "double": "d"}
+
+
+def reference_message(msg: object) -> tuple[bytes, set[int]]:
+    """Any message of the types in CODES, strings, sequences and nested messages, walked field
+    by field as XCDR1 states it (padding zero); and the padding's indices. Independent of the
+    encoder's compiled layout: this walks values, the encoder packs one Struct."""
+    out, pads = bytearray(b"\x00\x01\x00\x00"), set()
+
+    def align(size: int) -> None:
+        while (len(out) - 4) % size:
+            pads.add(len(out))
+            out.append(0)
+
+    def write(value: object, kind: str) -> None:
+        if kind == "string":
+            align(4)
+            data = value.encode()  # type: ignore[attr-defined]
+            out.extend(struct.pack("<I", len(data) + 1) + data + b"\x00")
+        elif kind.startswith("sequence<"):
+            align(4)
+            out.extend(struct.pack("<I", len(value)))  # type: ignore[arg-type]
+            for item in value:  # type: ignore[attr-defined]
+                write(item, kind[len("sequence<"):-1])
+        elif kind in CODES:
+            align(struct.calcsize(CODES[kind]))
+            out.extend(struct.pack("<" + CODES[kind], value))
+        else:
+            for name, field_kind in value.get_fields_and_field_types().items():  # type: ignore[attr-defined]
+                write(getattr(value, name), field_kind)
+
+    write(msg, "message")
+    return bytes(out), pads
+
+
+def leaves(msg: object) -> list[tuple[object, str]]:
+    """(message, attribute) of every primitive of a nested message, depth first in field order."""
+    found = []
+    for name, kind in msg.get_fields_and_field_types().items():  # type: ignore[attr-defined]
+        if "/" in kind:
+            found += leaves(getattr(msg, name))
+        else:
+            found.append((msg, name))
+    return found
+
+
+def to_float(bits: int) -> float:
+    return float(np.array([bits], np.uint64).view(np.float64)[0])
+
+
+@st.composite
+def saip_states(draw: st.DrawFn) -> tuple[SaipStateEncoder, int, int, dict, SaipState]:
+    """An encoder for random names and frame_id, a stamp, random values of every field (any
+    bits), and the rclpy message holding them."""
+    n = draw(st.integers(0, 10))
+    name, frame_id = draw(st.lists(text, min_size=n, max_size=n)), draw(text)
+    s, ns = draw(sec), draw(nanosec)
+    msg = SaipState(name=name)
+    msg.header.frame_id = frame_id
+    msg.header.stamp.sec, msg.header.stamp.nanosec = s, ns
+    values: dict = {}
+    for field, kind in list(SaipState.get_fields_and_field_types().items())[2:]:
+        if kind == "double":
+            values[field] = to_float(draw(double_bits))
+            setattr(msg, field, values[field])
+        elif kind == "sequence<double>":
+            bits = draw(st.lists(double_bits, min_size=n, max_size=n))
+            values[field] = np.array(bits, np.uint64).view(np.float64).tolist()
+            setattr(msg, field, array("d", np.array(bits, np.uint64).tobytes()))
+        elif kind == "sequence<boolean>":
+            values[field] = draw(st.lists(st.booleans(), min_size=n, max_size=n))
+            setattr(msg, field, values[field])
+        else:
+            parts = leaves(getattr(msg, field))
+            values[field] = [to_float(draw(double_bits)) for _ in parts]
+            for (owner, attribute), value in zip(parts, values[field], strict=True):
+                setattr(owner, attribute, value)
+    return SaipStateEncoder(SaipState, name, frame_id), s, ns, values, msg
+
+
+@SETTINGS
+@given(saip_states())
+def test_saip_state_encoder_writes_rclpys_bytes(case: tuple) -> None:
+    """Exactly the reference (padding zero, no slack), which is rclpy's outside the padding; and
+    rclpy reads back every field, bit for bit."""
+    encoder, s, ns, values, msg = case
+    ref, pads = reference_message(msg)
+    theirs = serialize_message(msg)
+    assert len(theirs) >= len(ref) and outside(theirs, pads, len(ref)) == ref
+    mine = encoder.encode(s, ns, values)
+    assert mine == ref
+    assert reference_message(deserialize_message(mine, SaipState))[0] == ref
+
+
+def test_saip_state_layout_is_the_message_classs() -> None:
+    """Every field after header and name, in the .msg's order (nested ones whole): a field
+    added to SaipState.msg is one more that encode() asks for."""
+    encoder = SaipStateEncoder(SaipState, LWR, "world")
+    assert encoder.fields == tuple(SaipState.get_fields_and_field_types())[2:]
+    assert encoder.fields[-1] == "compute_time" and "spring_wrench" in encoder.fields
+
+
+def message_class(fields: dict[str, str]) -> type:
+    """A stand-in for a generated class: all the encoder reads of one."""
+    return type("Fake", (), {"get_fields_and_field_types": staticmethod(lambda: dict(fields))})
+
+
+PREFIX = {"header": "std_msgs/Header", "name": "sequence<string>"}
+
+
+def test_saip_state_encoder_follows_fields_added_or_reordered() -> None:
+    """The layout is the class's: a field moved moves in the bytes, a field added must be given."""
+    two = SaipStateEncoder(message_class({**PREFIX, "a": "double", "b": "sequence<boolean>"}),
+                           ("j",))
+    swapped = SaipStateEncoder(message_class({**PREFIX, "b": "sequence<boolean>", "a": "double"}),
+                               ("j",))
+    values = {"a": 1.5, "b": [True]}
+    # The names end at byte 32 (28 past the origin): a double there needs 4 bytes of padding.
+    prefix = two.encode(0, 0, values)[:32]
+    assert two.encode(0, 0, values) == prefix + struct.pack("<4xdI?", 1.5, 1, True)
+    assert swapped.encode(0, 0, values) == prefix + struct.pack("<I?7xd", 1, True, 1.5)
+    added = SaipStateEncoder(message_class({**PREFIX, "a": "double", "b": "sequence<boolean>",
+                                            "c": "int32"}), ("j",))
+    with pytest.raises(ValueError, match=r"\['c'\] missing or unknown"):
+        added.encode(0, 0, values)
+
+
+@pytest.mark.parametrize(("fields", "reason"), [
+    ({"header": "std_msgs/Header", "a": "double"}, "does not start with"),
+    ({**PREFIX, "label": "string"}, "label: string has no fixed size"),
+    ({**PREFIX, "poses": "sequence<geometry_msgs/Pose>"}, "poses: sequence<geometry_msgs/Pose>"),
+    ({**PREFIX, "bounded": "sequence<double, 3>"}, "bounded: sequence<double, 3>"),
+    ({**PREFIX, "fixed": "double[3]"}, r"fixed: double\[3\]"),
+    ({**PREFIX, "inner": "std_msgs/Header"}, "inner.frame_id: string has no fixed size"),
+])
+def test_saip_state_encoder_refuses_what_has_no_fixed_layout(fields: dict[str, str],
+                                                             reason: str) -> None:
+    with pytest.raises(TypeError, match=reason):
+        SaipStateEncoder(message_class(fields), LWR)
+
+
+def test_the_generic_layout_is_the_joint_state_encoders() -> None:
+    """A JointState is a header, names and fixed-size fields: the two encoders agree."""
+    q = np.linspace(-1.0, 1.0, 7)
+    generic = SaipStateEncoder(JointState, LWR, "world").encode(
+        3, 4, {"position": q.tolist(), "velocity": (2 * q).tolist(), "effort": (3 * q).tolist()})
+    assert generic == JointStateEncoder(LWR, "world").encode(3, 4, q, 2 * q, 3 * q)
+
+
+def test_saip_state_encoder_refuses_values_it_cannot_write() -> None:
+    encoder = SaipStateEncoder(message_class({**PREFIX, "a": "double", "b": "sequence<double>",
+                                              "p": "geometry_msgs/Point"}), ("j", "k"))
+    good = {"a": 1.0, "b": [1.0, 2.0], "p": (0.0, 0.0, 0.0)}
+    for bad, reason in (({**good, "b": [1.0]}, "b: 1 values, not 2"),
+                        ({**good, "p": (0.0, 0.0)}, "p: 2 values, not 3"),
+                        ({**good, "a": "1"}, "does not fit its field"),
+                        ({**good, "z": 0.0}, r"\['z'\] missing or unknown")):
+        with pytest.raises(ValueError, match=reason):
+            encoder.encode(0, 0, bad)
+    with pytest.raises(ValueError, match="does not fit"):
+        encoder.encode(2**31, 0, good)
+    assert encoder.encode(1, 2, good) == encoder.encode(1, 2, good)
 
 
 # --- the decoder: rclpy's fields --------------------------------------------------------------

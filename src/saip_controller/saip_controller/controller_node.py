@@ -29,7 +29,13 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from saip_common.cdr import CdrError, JointStateDecoder, JointStateView, TorqueCommandEncoder
+from saip_common.cdr import (
+    CdrError,
+    JointStateDecoder,
+    JointStateView,
+    SaipStateEncoder,
+    TorqueCommandEncoder,
+)
 from saip_common.hot_loop import CYCLE_QOS, PUBLISH_QOS, GcPacer, HotSubscription, run_cycle_node
 from saip_common.ros import ParameterBinding
 from saip_controller.core import (
@@ -45,11 +51,11 @@ from saip_controller.messages import (
     JointOrder,
     RejectedInputError,
     check_reachable,
-    fill_state,
-    homogeneous_to_pose,
     joint_reference,
     joint_state_arrays,
     pose_to_homogeneous,
+    pose_values,
+    state_values,
 )
 from saip_msgs.msg import SaipState, TorqueCommand
 
@@ -102,7 +108,8 @@ class SaipControllerNode(Node):
         self._target_lock = threading.Lock()
         self._setpoint: Goal | None = None
         self._hold: Goal | None = None
-        self._published_H_d0: np.ndarray | None = None  # the target ~/state.target_pose holds
+        self._published_H_d0: np.ndarray | None = None  # the target of _target_pose
+        self._target_pose: tuple[float, ...] = ()  # ~/state.target_pose, as pose_values gives it
         self._last_state_wall: float | None = None
         self._last_stamp_ns: int | None = None
         self._last_report_wall = time.monotonic()
@@ -114,12 +121,11 @@ class SaipControllerNode(Node):
         self._states = HotSubscription(self, JointState, "joint_states", CYCLE_QOS, raw=True)
         self._state_decoder = JointStateDecoder(self._model.joint_names)
         self._command_encoder = TorqueCommandEncoder(self._model.joint_names)
+        self._state_encoder = SaipStateEncoder(SaipState, self._model.joint_names, BASE_FRAME)
         self.create_subscription(PoseStamped, "~/target_pose", self._on_pose, SETPOINT_QOS)
         self.create_subscription(
             JointTrajectory, "~/target_joints", self._on_joints, SETPOINT_QOS
         )
-        self._state = SaipState(name=list(self._model.joint_names))
-        self._state.header.frame_id = BASE_FRAME
         self.get_logger().info(
             f"SAIP controller on {urdf.name}: E_max {p.e_max} J, P_max {p.p_max} W, "
             f"gravity by the {p.gravity_compensation.value}, tanks "
@@ -219,15 +225,13 @@ class SaipControllerNode(Node):
 
     def _publish_state(self, msg: JointStateView, out: SaipOutput, target: SaipTarget,
                        compute_s: float, p: SaipParameters) -> None:
-        state = self._state
-        stamp = state.header.stamp
-        stamp.sec, stamp.nanosec = msg.sec, msg.nanosec
-        fill_state(state, out, p.e_max, p.p_max)
         if target.H_d0 is not self._published_H_d0:  # converted once per target, not per cycle
-            homogeneous_to_pose(target.H_d0, state.target_pose)
+            self._target_pose = pose_values(target.H_d0)
             self._published_H_d0 = target.H_d0
-        state.compute_time = compute_s
-        self._pub_state.publish(state)
+        fields = state_values(out, p.e_max, p.p_max)
+        fields["target_pose"] = self._target_pose
+        fields["compute_time"] = compute_s
+        self._pub_state.publish(self._state_encoder.encode(msg.sec, msg.nanosec, fields))
 
     # --- setpoints -------------------------------------------------------------------------
 

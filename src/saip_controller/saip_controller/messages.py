@@ -16,9 +16,8 @@ from geometry_msgs.msg import Pose
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from saip_common.cdr import JointStateView
+from saip_common.cdr import Field, JointStateView
 from saip_controller.core import JointReference, SaipOutput
-from saip_msgs.msg import SaipState
 
 # A quaternion farther than this from unit length is refused rather than normalised.
 QUATERNION_NORM_TOLERANCE = 1e-3
@@ -96,8 +95,9 @@ def check_reachable(H: np.ndarray, centre: np.ndarray, radius: float) -> None:
         )
 
 
-def homogeneous_to_pose(H: np.ndarray, pose: Pose) -> None:
-    """Write H (4, 4) into a Pose message in place.
+def pose_values(H: np.ndarray) -> tuple[float, float, float, float, float, float, float]:
+    """(x, y, z, qx, qy, qz, qw) of H (4, 4), the quaternion normalised: a Pose's fields in
+    their order.
 
     Through ``SE3ToXYZQUAT``: ``pin.Quaternion(R)`` from a rotation matrix leaks 80 bytes a
     call in Pinocchio 4.1 (found by the 10-minute soak of ``make bench``: 75 MB in 10 min at
@@ -105,9 +105,13 @@ def homogeneous_to_pose(H: np.ndarray, pose: Pose) -> None:
     """
     x, y, z, qx, qy, qz, qw = pin.SE3ToXYZQUAT(pin.SE3(H)).tolist()
     norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
-    pose.position.x, pose.position.y, pose.position.z = x, y, z
-    o = pose.orientation
-    o.x, o.y, o.z, o.w = qx / norm, qy / norm, qz / norm, qw / norm
+    return x, y, z, qx / norm, qy / norm, qz / norm, qw / norm
+
+
+def homogeneous_to_pose(H: np.ndarray, pose: Pose) -> None:
+    """Write H (4, 4) into a Pose message in place (`pose_values`)."""
+    p, o = pose.position, pose.orientation
+    p.x, p.y, p.z, o.x, o.y, o.z, o.w = pose_values(H)
 
 
 def joint_reference(
@@ -144,32 +148,36 @@ def joint_reference(
     return JointReference(*arrays)
 
 
-def fill_state(msg: SaipState, out: SaipOutput, e_max: float, p_max: float) -> None:
-    """Copy one step's output into the preallocated ~/state message (SI units)."""
-    msg.e_max, msg.p_max = e_max, p_max
-    msg.energy_kinetic = out.energy_kinetic
-    msg.energy_potential = out.energy_potential
-    msg.energy_potential_initial = out.energy_potential_initial
-    msg.energy_total = out.energy_total
-    msg.stiffness_scale = out.stiffness_scale
-    msg.damping_scale = out.damping_scale
-    msg.power_scale = out.power_scale
-    msg.power_manipulator = out.power_manipulator
-    msg.power_manipulator_desired = out.power_manipulator_desired
-    msg.power_gravity = out.power_gravity
-    msg.tank_energy = out.tank_energy.tolist()
-    msg.tank_depleted = out.tank_depleted.tolist()
-    msg.tau_desired = out.tau_desired.tolist()
-    msg.tau_tank = out.tau_tank.tolist()
-    msg.tau_applied = out.tau_applied.tolist()
-    msg.tau_gravity = out.tau_gravity.tolist()
-    msg.torque_saturated = out.torque_saturated.tolist()
-    msg.position_error = out.error_translational
-    msg.orientation_error = out.error_rotational
-    homogeneous_to_pose(out.tool_pose, msg.tool_pose)
-    w = msg.spring_wrench
+def state_values(out: SaipOutput, e_max: float, p_max: float) -> dict[str, Field]:
+    """One step's fields of ~/state (saip_msgs/SaipState, SI units) by name, for
+    `saip_common.cdr.SaipStateEncoder`: all but header and name (fixed), target_pose
+    (converted once per target) and compute_time (known after the step), which the node adds.
+    Nested messages are flat, in their fields' order."""
     # The core reports the spring wrench [m; f] in tool coordinates; the message is in the base.
     R = out.tool_pose[:3, :3]
     m, f = R @ out.spring_wrench_tool[:3], R @ out.spring_wrench_tool[3:]
-    w.torque.x, w.torque.y, w.torque.z = (float(v) for v in m)
-    w.force.x, w.force.y, w.force.z = (float(v) for v in f)
+    return {
+        "e_max": e_max,
+        "p_max": p_max,
+        "energy_kinetic": out.energy_kinetic,
+        "energy_potential": out.energy_potential,
+        "energy_potential_initial": out.energy_potential_initial,
+        "energy_total": out.energy_total,
+        "stiffness_scale": out.stiffness_scale,
+        "damping_scale": out.damping_scale,
+        "power_scale": out.power_scale,
+        "power_manipulator": out.power_manipulator,
+        "power_manipulator_desired": out.power_manipulator_desired,
+        "power_gravity": out.power_gravity,
+        "tank_energy": out.tank_energy.tolist(),
+        "tank_depleted": out.tank_depleted.tolist(),
+        "tau_desired": out.tau_desired.tolist(),
+        "tau_tank": out.tau_tank.tolist(),
+        "tau_applied": out.tau_applied.tolist(),
+        "tau_gravity": out.tau_gravity.tolist(),
+        "torque_saturated": out.torque_saturated.tolist(),
+        "tool_pose": pose_values(out.tool_pose),
+        "position_error": out.error_translational,
+        "orientation_error": out.error_rotational,
+        "spring_wrench": (*f.tolist(), *m.tolist()),  # a Wrench: force, then torque
+    }
