@@ -71,7 +71,11 @@ def test_a_killed_controller_is_braked_and_a_restarted_one_starts_from_a_fresh_s
                     and stamp_ns(s) // 1_000_000 > last_answered)
         assert stop.reason == "command_timeout" and stop.braking
         assert stop.consecutive_misses == misses
-        assert stamp_ns(stop) // 1_000_000 - last_answered <= misses + 1
+        # counted on the simulator's side: a SIGKILL can land between the command's delivery
+        # to the simulator and to this test's subscriber
+        answered = max(stamp_ns(s) for s in system.link.snapshot()
+                       if s.consecutive_misses == 0 and stamp_ns(s) < stamp_ns(stop))
+        assert (stamp_ns(stop) - answered) // 1_000_000 <= misses + 1
 
         system.client.sim("pause", True)
         settled(system.commands)

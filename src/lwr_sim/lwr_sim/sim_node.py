@@ -251,12 +251,12 @@ class LwrSimNode(Node):
         cycle = self._cycle
         stamp = Time(sec=self._stamp[0], nanosec=self._stamp[1])
         p = self._params.current
-        if _due(cycle, p.clock_decimation):
+        if _due(cycle, p.clock_decimation, 1):
             self._pub_clock.publish(Clock(clock=stamp))
-        if _due(cycle, p.status_decimation):
+        if _due(cycle, p.status_decimation, 0):
             self._pub_status.publish(self._status_msg(stamp))
-        pose_due = _due(cycle, p.tool_pose_decimation)
-        contacts_due = _due(cycle, p.contacts_decimation)
+        pose_due = _due(cycle, p.tool_pose_decimation, 2)
+        contacts_due = _due(cycle, p.contacts_decimation, 3)
         r: StepResult | None = None
         if pose_due or contacts_due or (p.contacts_decimation and self._world.in_contact):
             with self._lock:  # the full observation only when a topic needs it
@@ -398,9 +398,10 @@ class LwrSimNode(Node):
         return res
 
 
-def _due(cycle: int, decimation: int) -> bool:
-    """A topic with this decimation goes out at this cycle (0: never)."""
-    return decimation > 0 and cycle % decimation == 0
+def _due(cycle: int, decimation: int, phase: int) -> bool:
+    """A topic with this decimation goes out at this cycle (0: never); each topic at its own
+    ``phase`` of the window, so that they do not all load the same cycle."""
+    return decimation > 0 and cycle % decimation == phase % decimation
 
 
 def _finite(value: float) -> float:

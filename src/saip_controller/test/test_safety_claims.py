@@ -51,6 +51,8 @@ def check_step(
         np.testing.assert_allclose(out.tau_gravity, G_limited, rtol=1e-12, atol=1e-12)
     # the total torque, gravity included whoever adds it, stays within the limits
     assert np.all(np.abs(out.tau_tank + G_limited) <= limit * (1.0 + ROUNDING))
+    # and so does the command sent, also when the robot adds gravity to it
+    assert np.all(np.abs(out.tau_applied) <= limit * (1.0 + ROUNDING))
     # the reported power is the one recomputed from the torque sent, gravity excluded
     tau_active = out.tau_applied - out.tau_gravity
     P_applied = float(tau_active.dot(qd))

@@ -71,12 +71,18 @@ def _pose_errors(H_td_rows: list[list[float]]) -> tuple[float, float]:
 
 
 def _torque_limits(
-    tau_desired: FloatArray, G: FloatArray, limit: FloatArray, neg_limit: FloatArray
+    tau_desired: FloatArray, G: FloatArray, limit: FloatArray, neg_limit: FloatArray,
+    command_within_limit: bool,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Layer 3: limits on the total torque τ_c + Ĝ, gravity first, so that 0 stays inside the
-    active torque's range. Returns Ĝ and τ_c limited, and where a limit was active (bool)."""
+    active torque's range; with ``command_within_limit`` (the robot adds gravity) τ_c, the
+    command sent, also within the limit itself. Returns Ĝ and τ_c limited, and where a limit
+    was active (bool)."""
     G_limited = np.minimum(np.maximum(G, neg_limit), limit)
-    tau_limited = np.minimum(np.maximum(tau_desired, neg_limit - G_limited), limit - G_limited)
+    lower, upper = neg_limit - G_limited, limit - G_limited
+    if command_within_limit:  # [−L−Ĝ, L−Ĝ] ∩ [−L, L] still holds 0, since |Ĝ| ≤ L
+        lower, upper = np.maximum(lower, neg_limit), np.minimum(upper, limit)
+    tau_limited = np.minimum(np.maximum(tau_desired, lower), upper)
     return G_limited, tau_limited, (tau_limited != tau_desired) | (G_limited != G)
 
 
@@ -374,7 +380,7 @@ class SaipController:
         )
         # 3. torque limits on τ_c + Ĝ, gravity first: 0 stays inside the active torque's range
         G_limited, tau_limited, saturated = _torque_limits(
-            tau_desired, G, d.torque_limit, d.neg_torque_limit
+            tau_desired, G, d.torque_limit, d.neg_torque_limit, not d.gravity_by_controller
         )
         # 4. passivity layer, 5. power clamp on what they deliver
         tau_tank, P_cm, alpha = self._deliver(tau_limited, q, qd, dt, Minv, Cqd, G, G_limited)
