@@ -1,22 +1,26 @@
 """``make bench``: the 1 kHz loop over DDS on this machine, beside its floor and the naive baseline.
 
-Three runs, one after the other, each in its own processes and ROS domain:
+Four runs, one after the other, each in its own processes and ROS domain:
 
 1. the system: ``lwr_sim`` (realtime clock), ``saip_controller`` and ``harness.recorder`` as
-   separate processes, the arm following a slow circle of pose setpoints; latency and period
-   come from the simulator's own record of every cycle (``loop_record_file``), the controller's
-   compute time from ``~/state.compute_time`` in the bag, which is also checked for lost
-   messages (``bag``: contiguous states, a command and a ``~/state`` for each answered one);
-2. ``inprocess``: world + SAIP step in one process, no middleware (the floor);
-3. ``baseline``: the naive rclpy ping/pong loop (harness.bench_loops).
+   separate processes, the arm following a slow circle of pose setpoints; latency, period and
+   the command-mode share come from the simulator's own record of every cycle
+   (``loop_record_file``), the controller's compute time from ``~/state.compute_time`` in the
+   bag, which is also checked for lost messages (``bag``: contiguous states, a command and a
+   ``~/state`` for each answered one);
+2. ``floor``: the raw, hot-wait-set rclpy ping-pong in the same placement (the best loop two
+   rclpy processes get here), its round trips replayed through the FRI link;
+3. ``inprocess``: world + SAIP step in one process, no middleware;
+4. ``baseline``: the naive rclpy ping/pong loop (harness.bench_loops).
 
-CPU share and RSS of every process are sampled from /proc once a second. With ``--rt`` (the
-default where permitted) the simulator and the controller run under SCHED_FIFO, each pinned to
-its own core, the recorder under SCHED_FIFO at a lower priority on any core. Writes
-``loop.json`` and ``loop.png`` to ``--out`` (default out/bench). Prints figures; asserts
-nothing.
+CPU share, CPU per cycle and RSS of every process are sampled from /proc once a second. The loop
+ends apply their own real-time parameters (``thread_priority`` 50 unless ``--no-rt``,
+``cpu_affinity`` from ``--loop-cpus``); the recorder runs under SCHED_FIFO 40. Writes
+``loop.json`` and ``loop.png`` to ``--out`` (default out/bench); ``met`` says which targets of
+issue #12 the run met. Prints figures; asserts nothing.
 
-Usage: ``python -m harness.bench [--duration 60] [--baseline-duration 20] [--no-rt]``.
+Usage: ``python -m harness.bench [--duration 60] [--loop-cpus SIM CTL] [--no-rt] ...``
+(``--help`` lists every option).
 """
 
 from __future__ import annotations

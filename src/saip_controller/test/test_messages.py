@@ -7,11 +7,11 @@ import math
 
 import numpy as np
 import pytest
+from cdr_reference import outside, reference_message
 from conftest import random_configuration
 from geometry_msgs.msg import Pose
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
-from test_cdr import outside, reference_message
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from saip_common.cdr import SaipStateEncoder
