@@ -5,7 +5,8 @@ Robot", ICRA 2010 workshop; public ``friComm.h``; see shared/notes/lwr4plus-and-
 
 - One cycle (``cycle_time``, 1 ms by default): the robot sends a state, the remote side answers
   with a torque command carrying the stamp of the state it answers. An answer that arrives
-  before the next cycle boundary (``tick``) is *in time*; otherwise the cycle is *missed*.
+  before the next cycle boundary (``tick``), and less than one cycle after its state, is
+  *in time*; otherwise the cycle is *missed*.
 - Two modes: MONITOR (data only, no torque applied, arm on its brakes) and COMMAND.
 - Quality UNACCEPTABLE=0 / BAD=1 / OK=2 / PERFECT=3 from the last ``quality_window`` cycles
   (FRI: last 100 packets): answer rate, mean latency and jitter (latency standard deviation),
@@ -243,6 +244,7 @@ class FriLink:
         # next state is sent
         self._sent: dict[Hashable, tuple[int, float]] = {}
         self._answer: NDArray[np.float64] | None = None
+        self._pending_late = False  # the pending state's answer came, a cycle late
         self._held = np.zeros(self._n)
         self._good_streak = 0
         self.last_latency = math.nan  # [s] of the last command answering a sent state
@@ -265,6 +267,7 @@ class FriLink:
         self._pending = stamp
         self._closed = None
         self._answer = None
+        self._pending_late = False
         self._sent[stamp] = (self._cycle, now)
         while len(self._sent) > self._window.size:
             del self._sent[next(iter(self._sent))]
@@ -286,8 +289,11 @@ class FriLink:
         if stamp == self._closed:
             self._counts["duplicates"] += 1
             return CommandVerdict.DUPLICATE
-        if stamp != self._pending:
+        if stamp != self._pending or latency >= self._p.cycle_time:
+            # Late, whoever stalled: a whole cycle after its state, an answer the simulator
+            # takes before its overdue ``tick`` came no sooner than one taken after it.
             self._counts["late"] += 1
+            self._pending_late |= stamp == self._pending
             if self._cycle - cycle < self._window.size:  # its slot is not reused yet
                 self._window.set_latency(cycle % self._window.size, latency, in_time=False)
             return CommandVerdict.LATE
@@ -391,7 +397,7 @@ class FriLink:
         slot = self._cycle % self._window.size
         answered = self._pending is not None and self._answer is not None
         self._window.set_in_time(slot, answered)
-        if not answered:
+        if not answered and not self._pending_late:
             self._window.set_latency(slot, math.nan)  # a late answer may still fill it in
         if answered:
             self._counts["answered"] += 1

@@ -199,6 +199,25 @@ def test_late_answer_counts_as_miss_but_its_latency_is_recorded() -> None:
     assert (status.latency_mean, status.jitter) == (before.latency_mean, before.jitter)
 
 
+def test_answer_seen_a_cycle_after_its_state_is_late_even_before_the_tick() -> None:
+    """A simulator stalled past its deadline takes the answer before it closes the cycle: the
+    answer is still a cycle late, a miss bridged by the held command, not an in-time one whose
+    milliseconds would count into the quality's latency mean and jitter."""
+    driver = Driver()
+    to_command_mode(driver)
+    link = driver.link
+    before = link.status()
+    link.state_sent("stalled", driver.cycle * T)
+    verdict = link.on_command("stalled", TAU, (driver.cycle + 1.2) * T)
+    assert verdict is CommandVerdict.LATE
+    decision = link.tick((driver.cycle + 1.3) * T)
+    assert (decision.answered, decision.bridged) == (False, True)
+    status = link.status()
+    assert (status.late, status.total_misses) == (before.late + 1, before.total_misses + 1)
+    assert status.latency_max == pytest.approx(1.2 * T)
+    assert (status.latency_mean, status.jitter) == (before.latency_mean, before.jitter)
+
+
 def test_saturation_at_axis_effort_limits() -> None:
     driver = Driver()
     to_command_mode(driver)
