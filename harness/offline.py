@@ -10,9 +10,10 @@ than real time; the sweeps of the experiments use it. Per cycle k ≥ 1:
 2. simulator: ``FriLink.tick`` closes cycle k − 1 (the answer to state k − 1 counts, else the
    held command or the brakes), ``World.step`` advances one cycle, state k is "published"
    (``FriLink.state_sent``);
-3. controller, on state k: a parameter change takes effect at this cycle boundary; the first
-   state holds the pose found then; setpoints of cycle k (pose, joints, reference samples)
-   are in; ``SaipController.step``; its command answers state k (``FriLink.on_command``).
+3. controller, on state k, by the node's own per-state rules (`StateCycle`): a parameter
+   change takes effect at this cycle boundary; the first state holds the pose found then;
+   setpoints of cycle k (pose, joints, reference samples) are in; ``SaipController.step``;
+   its command answers state k (``FriLink.on_command``).
 
 The returned series have the bag's topics and field names (`harness.analysis.read_bag`), so
 summaries, checks and plots read an offline run like a recorded one.
@@ -42,16 +43,8 @@ from harness.scenario import Event, Scenario
 from lwr_description import urdf_path
 from lwr_sim.fri import FriLink
 from lwr_sim.scene import Pose
-from saip_controller.core import (
-    RobotModel,
-    SaipController,
-    SaipOutput,
-    SaipParameters,
-    SaipTarget,
-    TargetFollower,
-    apply_changes,
-)
-from saip_controller.core.trajectory import Plan
+from saip_controller.core import RobotModel, SaipOutput, SaipParameters, SaipTarget, apply_changes
+from saip_controller.core.state_cycle import StateCycle
 from saip_controller.messages import (
     JointOrder,
     homogeneous_to_pose,
@@ -119,18 +112,14 @@ def _setpoint_pose(xyz: list[float], quat_xyzw: tuple[float, ...]) -> np.ndarray
 
 
 class _Controller:
-    """The controller node's per-state logic around `SaipController` (lockstep, no I/O):
-    setpoints go through the node's own message checks into a `TargetFollower`."""
+    """The controller node in lockstep without I/O: setpoints go through the node's own
+    message checks, states through its per-state rules (`StateCycle`)."""
 
     def __init__(self, scenario: Scenario) -> None:
         self.model = RobotModel(urdf_path())
         self.parameters = apply_changes(SaipParameters(), dict(scenario.controller))
-        self.core = SaipController(self.model, self.parameters)
-        self.applied = self.parameters
-        self.follower = TargetFollower(self.model)
+        self.cycle = StateCycle(self.model, self.parameters)
         self.order = JointOrder(self.model.joint_names)
-        self.inbox: list[Plan] = []
-        self.started = False
         self.last: SaipOutput | None = None
 
     def set(self, changes: dict[str, Any]) -> None:
@@ -148,10 +137,10 @@ class _Controller:
             homogeneous_to_pose(self.last.tool_pose, pose)
             o = pose.orientation
             quat = (o.x, o.y, o.z, o.w)
-        self.inbox.append(SaipTarget(_setpoint_pose(event.data["xyz"], quat)))
+        self.cycle.submit(SaipTarget(_setpoint_pose(event.data["xyz"], quat)))
 
     def joints(self, msg: JointTrajectory) -> None:
-        self.inbox.append(joint_trajectory_plan(msg, self.order, self.model.limits))
+        self.cycle.submit(joint_trajectory_plan(msg, self.order, self.model.limits))
 
     def deliver(self, items: list[tuple[str, Any]]) -> None:
         """The setpoints, references and parameter changes of this cycle arrive."""
@@ -165,23 +154,14 @@ class _Controller:
             elif item.kind == "set":
                 self.set(dict(item.data))
 
-    def on_state(self, q: np.ndarray, qd: np.ndarray, t_ns: int
+    def on_state(self, q: np.ndarray, qd: np.ndarray, t_ns: int, t: float
                  ) -> tuple[SaipOutput, SaipTarget]:
+        """State of stamp ``t_ns`` [ns] at simulated time ``t`` [s], as the node steps it."""
         p = self.parameters
-        if p is not self.applied:  # the cycle boundary
-            self.core.set_parameters(p)
-            self.applied = p
-        if not self.started:  # first state: hold the pose found now
-            self.core.forget_last_command()
-            self.follower.hold(SaipTarget(self.model.compute(q, qd).H_t0))
-            self.started = True
-        for plan in self.inbox:
-            self.follower.submit(plan, t_ns)
-        self.inbox.clear()
-        target = self.follower.target(t_ns, q, qd, p.setpoint_timeout)
-        out = self.core.step(q, qd, target, p.control_period)
-        self.last = out
-        return out, target
+        result = self.cycle.step(self.cycle.session(t_ns, t, p.state_timeout), t_ns, t, q, qd,
+                                 p)
+        self.last = result.output
+        return result.output, result.target
 
 
 def _timeline(scenario: Scenario, cycle_s: float) -> dict[int, list[tuple[str, Any]]]:
@@ -243,7 +223,7 @@ def run_offline(scenario: Scenario, first_answer_cycle: int = 0,
         if k < first_answer_cycle:
             continue
         ctl.deliver(items)
-        out, target = ctl.on_state(result.q, result.qd, stamp[0] * NS + stamp[1])
+        out, target = ctl.on_state(result.q, result.qd, stamp[0] * NS + stamp[1], t)
         link.on_command(stamp, out.tau_applied, t)
         _record_controller(tables, k, t, out, target)
     on_progress(f"[{scenario.name}] offline: {scenario.duration:g} s simulated in "

@@ -1,9 +1,10 @@
 """The ``saip_controller`` node: one SAIP step per joint state, over DDS.
 
-A thin shell around `saip_controller.core.SaipController`: every ``joint_states`` message is
-checked, run through the step, and answered on ``torque_command`` with the state's stamp; the
-step's figures go out on ``~/state``, a summary on ``/diagnostics`` once a second. Setpoints
-come on ``~/target_pose``, ``~/target_joints`` and ``~/target_path`` (trajectories, sampled at
+A thin shell around `saip_controller.core.state_cycle.StateCycle`, the per-state rules it
+shares with the offline runner: every ``joint_states`` message is checked, run through the
+step, and answered on ``torque_command`` with the state's stamp; the step's figures go out on
+``~/state``, a summary on ``/diagnostics`` once a second. Setpoints come on ``~/target_pose``,
+``~/target_joints`` and ``~/target_path`` (trajectories, sampled at
 each state's stamp by `saip_controller.core.trajectory`); parameters are declared from the one
 schema (`saip_controller.core.parameters`) and changed through the standard parameter services,
 validated there and applied at the next cycle. The policy for every refused input is in the
@@ -17,7 +18,6 @@ executor in a background thread (docs/performance.md).
 from __future__ import annotations
 
 import time
-from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -39,15 +39,8 @@ from saip_common.cdr import (
 )
 from saip_common.hot_loop import CYCLE_QOS, PUBLISH_QOS, GcPacer, HotSubscription, run_cycle_node
 from saip_common.ros import ParameterBinding
-from saip_controller.core import (
-    SCHEMA,
-    RobotModel,
-    SaipController,
-    SaipOutput,
-    SaipParameters,
-    SaipTarget,
-    TargetFollower,
-)
+from saip_controller.core import SCHEMA, RobotModel, SaipOutput, SaipParameters, SaipTarget
+from saip_controller.core.state_cycle import StateCycle
 from saip_controller.core.trajectory import Plan
 from saip_controller.diagnostics import LoopStatistics
 from saip_controller.messages import (
@@ -81,19 +74,14 @@ class SaipControllerNode(Node):
         p: SaipParameters = self._params.current
         urdf = Path(p.robot_description_file) if p.robot_description_file else urdf_path()
         self._model = RobotModel(urdf)
-        self._controller = SaipController(self._model, p)
-        self._applied = p
+        # The per-state rules (sessions, parameter swap, target choice); setpoints validated by
+        # the callbacks (executor thread) go into its inbox.
+        self._cycle = StateCycle(self._model, p)
         self._order = JointOrder(self._model.joint_names)
         self._reach = self._model.reach_sphere()
         self._stats = LoopStatistics(self.get_name())
-        # Accepted setpoints, validated by the callbacks (executor thread), in arrival order;
-        # the cycle takes them before each step and samples the target (`TargetFollower`).
-        self._inbox: deque[Plan] = deque()
-        self._follower = TargetFollower(self._model)
         self._published_H_d0: np.ndarray | None = None  # the target of _target_pose
         self._target_pose: tuple[float, ...] = ()  # ~/state.target_pose, as pose_values gives it
-        self._last_state_wall: float | None = None
-        self._last_stamp_ns: int | None = None
         self._last_report_wall = time.monotonic()
 
         self._pub_command = self.create_publisher(TorqueCommand, "torque_command", PUBLISH_QOS)
@@ -146,45 +134,23 @@ class SaipControllerNode(Node):
             self._refuse(RejectedInputError("state_malformed", f"not a JointState: {exc}"))
             return
         stamp_ns = msg.sec * 1_000_000_000 + msg.nanosec
-        first = self._last_stamp_ns is None
-        step_ns = 0 if first else stamp_ns - self._last_stamp_ns
-        timeout_ns = round(p.state_timeout * 1e9)
-        # Stamps newer by at most the timeout continue the session, however long the wall-clock
-        # gap (a paused lockstep simulator). Otherwise: within a live stream, a stamp not newer
-        # is a reordered or repeated message; after a silence longer than the timeout (a
-        # restarted or reconnected robot), or with a jump, a new session starts.
-        continuous = not first and 0 < step_ns <= timeout_ns
-        resumed = (self._last_state_wall is not None
-                   and now - self._last_state_wall > p.state_timeout)
+        session = self._cycle.session(stamp_ns, now, p.state_timeout)
         try:
-            if not (first or resumed) and -timeout_ns <= step_ns <= 0:
+            if session.out_of_order:
                 raise RejectedInputError("state_out_of_order", f"stamp {stamp_ns} ns not newer")
             q, qd = joint_state_arrays(msg, self._order)
         except RejectedInputError as exc:
             self._refuse(exc)
             return
-        if p is not self._applied:  # a parameter change takes effect at this cycle boundary
-            self._controller.set_parameters(p)
-            self._applied = p
-        if not continuous:
-            # First state, a new session, or the robot's clock jumped: book no command the
-            # robot never got, and hold the pose found now instead of pulling towards an old
-            # target. A setpoint sent while the stream was away (or before the first state)
-            # is still in the inbox, as fresh as any, and takes over below.
-            self._follower.hold(SaipTarget(self._model.compute(q, qd).H_t0))
-            if not first:
-                self._stats.state_restarts += 1
-                self.get_logger().warning(
-                    f"joint states {'resumed' if resumed else 'jumped'} (stamp step "
-                    f"{step_ns * 1e-9:.3f} s): "
-                    f"{'taking the new setpoint' if self._inbox else 'holding the pose'}"
-                )
-            self._controller.forget_last_command()
-        self._last_state_wall, self._last_stamp_ns = now, stamp_ns
-        while self._inbox:  # setpoints arrived since the last state, in order
-            self._follower.submit(self._inbox.popleft(), stamp_ns)
-        target = self._follower.target(stamp_ns, q, qd, p.setpoint_timeout)
-        out = self._controller.step(q, qd, target, p.control_period)
+        if session.restarted:
+            self._stats.state_restarts += 1
+            then = ("taking the new setpoint" if self._cycle.setpoints_waiting
+                    else "holding the pose")
+            self.get_logger().warning(
+                f"joint states {'resumed' if session.resumed else 'jumped'} (stamp step "
+                f"{session.stamp_step_ns * 1e-9:.3f} s): {then}")
+        result = self._cycle.step(session, stamp_ns, now, q, qd, p)
+        out, target = result.output, result.target
         self._pub_command.publish(self._command_encoder.encode(msg.sec, msg.nanosec,
                                                                out.tau_applied))
         compute_s = time.perf_counter() - start
@@ -232,7 +198,7 @@ class SaipControllerNode(Node):
 
     def _set_target(self, plan: Plan) -> None:
         self._stats.setpoints += 1
-        self._inbox.append(plan)
+        self._cycle.submit(plan)
 
     # --- reporting -------------------------------------------------------------------------
 
@@ -245,7 +211,8 @@ class SaipControllerNode(Node):
         p = self._params.current
         self._stats.rejected["parameter"] = self._params.rejected
         self._stats.parameter_changes = self._params.accepted
-        age = None if self._last_state_wall is None else now - self._last_state_wall
+        last = self._cycle.last_state_time
+        age = None if last is None else now - last
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = self._stats.report(now - self._last_report_wall, age, p.state_timeout)
