@@ -1,9 +1,10 @@
 """Read a run's bag back into numpy time series, and the figures every run reports.
 
 Everything a summary or a plot says comes from the recorded bag, not from what the harness
-saw live: the bag is the record of the run. Messages are read with rosbags (definitions
-embedded in the bag), flattened into arrays per field (``tool_pose.position.x``,
-``tank_energy`` as (N, 7)), and stamped with their header time in seconds.
+saw live: the bag is the record of the run. Messages are read with `harness.bags` (the
+``mcap`` reader, the bag's own definitions), flattened into arrays per field
+(``tool_pose.position.x``, ``tank_energy`` as (N, 7)), and stamped with their header time in
+seconds.
 """
 
 from __future__ import annotations
@@ -15,7 +16,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from rosbags.highlevel import AnyReader
+
+from harness.bags import Bag
 
 NS = 1e-9
 
@@ -60,18 +62,16 @@ def read_bag(bag: Path, topics: tuple[str, ...] | None = None) -> dict[str, Seri
     """Every stamped topic of a bag as a `Series` (unstamped topics are skipped)."""
     rows: dict[str, list[dict[str, Any]]] = defaultdict(list)
     stamps: dict[str, list[int]] = defaultdict(list)
-    with AnyReader([bag]) as reader:
-        connections = [c for c in reader.connections if topics is None or c.topic in topics]
-        for connection, _t, raw in reader.messages(connections=connections):
-            msg = reader.deserialize(raw, connection.msgtype)
-            header = getattr(msg, "header", None)
-            if header is None:
-                continue
-            flat: dict[str, Any] = {}
-            _flatten(msg, "", flat)
-            rows[connection.topic].append(flat)
-            stamps[connection.topic].append(header.stamp.sec * 1_000_000_000
-                                            + header.stamp.nanosec)
+    reader = Bag(bag)
+    for message in reader.messages(topics):
+        msg = reader.decode(message)
+        header = getattr(msg, "header", None)
+        if header is None:
+            continue
+        flat: dict[str, Any] = {}
+        _flatten(msg, "", flat)
+        rows[message.topic].append(flat)
+        stamps[message.topic].append(header.stamp.sec * 1_000_000_000 + header.stamp.nanosec)
     series = {}
     for topic, items in rows.items():
         names = [k for k in items[0] if all(k in r for r in items)]

@@ -45,8 +45,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-from rosbags.highlevel import AnyReader
 
+from harness.bags import Bag
 from harness.processes import (
     CONTROLLER_CPU,
     RECORDER_CPU,
@@ -178,13 +178,11 @@ def read_bag(bag: Path) -> tuple[np.ndarray, dict[str, object]]:
     states must be contiguous (one per 1 ms cycle), and every state the controller answered
     must have both its command and its ``~/state`` recorded."""
     compute, stamps = [], {topic: [] for topic in BAG_TOPICS}
-    with AnyReader([bag]) as reader:
-        for connection, _t, raw in reader.messages():
-            if connection.topic not in stamps:
-                continue
-            stamps[connection.topic].append(cdr_stamp_ns(raw))
-            if connection.topic == "/saip_controller/state":
-                compute.append(reader.deserialize(raw, connection.msgtype).compute_time)
+    reader = Bag(bag)
+    for message in reader.messages(BAG_TOPICS):
+        stamps[message.topic].append(cdr_stamp_ns(message.data))
+        if message.topic == "/saip_controller/state":
+            compute.append(reader.decode(message).compute_time)
     states, commands, saip = (np.unique(stamps[t]) for t in BAG_TOPICS)
     if not (states.size and commands.size and saip.size):
         raise RuntimeError(f"{bag}: a loop topic was not recorded: "

@@ -39,11 +39,11 @@ from pathlib import Path
 
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import PoseStamped
-from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from harness.bags import Bag
 from harness.processes import (
     CONTROLLER_CPU,
     INSTALL,
@@ -345,9 +345,7 @@ def _stop_recording(recorder: RosProcess, control: _SimControl | None, bag: Path
     recorder.wait(timeout_s=60.0)
     if control is None:
         return
-    with AnyReader([bag]) as reader:
-        connections = [c for c in reader.connections if c.topic == "/joint_states"]
-        count = sum(1 for _ in reader.messages(connections=connections))
+    count = sum(1 for _ in Bag(bag).messages(["/joint_states"]))
     if count != last_cycle:  # states 1..last_cycle: state 0 goes out before anyone listens
         raise RunDisturbedError(f"{bag}: {count} joint states recorded, {last_cycle} "
                                 "published: the recorder missed some")

@@ -25,9 +25,9 @@ from e2e import (
     stamp_ns,
     xyz,
 )
-from rosbags.highlevel import AnyReader
 from rosproc import ProcessGroup, isolate_this_process
 
+from harness.bags import Bag
 from harness.processes import installed_executable
 from harness.system import SystemClient, sleep_sim
 from saip_msgs.msg import SaipState
@@ -113,10 +113,9 @@ def test_the_bag_of_a_run_holds_every_message(system: System, tmp_path: Path) ->
     assert recorder.wait(timeout_s=30.0) == 0, recorder.output()
 
     stamps: dict[str, list[int]] = {t: [] for t in topics}
-    with AnyReader([bag]) as reader:
-        for connection, _t, raw in reader.messages():
-            stamps[connection.topic].append(stamp_ns(reader.deserialize(raw,
-                                                                        connection.msgtype)))
+    reader = Bag(bag)
+    for message in reader.messages():
+        stamps[message.topic].append(stamp_ns(reader.decode(message)))
     for topic, seen in stamps.items():
         assert len(seen) > 900, f"{topic}: only {len(seen)} messages"
         assert np.all(np.diff(seen) == 1_000_000), f"{topic} misses cycles"

@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message
-from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader
 from rosproc import REPO_ROOT, isolate_this_process
 
 from harness.analysis import read_bag
+from harness.bags import Bag
 from harness.demo import report
 from harness.runner import RunResult, run_scenario
 from harness.scenario import ScenarioError, load_scenario, scenario_from_dict
@@ -122,15 +122,13 @@ def recorded(bag: Path) -> dict[str, list[bytes]]:
     receive times are not kept."""
     assert list(SaipState.get_fields_and_field_types())[-1] == "compute_time"
     out: dict[str, list[bytes]] = {topic: [] for topic in EXACT_TOPICS}
-    with AnyReader([bag]) as reader:
-        connections = [c for c in reader.connections if c.topic in EXACT_TOPICS]
-        for connection, _log_time, raw in reader.messages(connections=connections):
-            data = bytes(raw)
-            if connection.topic == "/saip_controller/state":
-                compute_time = deserialize_message(data, SaipState).compute_time
-                assert struct.unpack("<d", data[-8:])[0] == compute_time  # what is cut
-                data = data[:-8]
-            out[connection.topic].append(data)
+    for message in Bag(bag).messages(EXACT_TOPICS):
+        data = message.data
+        if message.topic == "/saip_controller/state":
+            compute_time = deserialize_message(data, SaipState).compute_time
+            assert struct.unpack("<d", data[-8:])[0] == compute_time  # what is cut
+            data = data[:-8]
+        out[message.topic].append(data)
     return out
 
 
@@ -165,6 +163,10 @@ RECORD_SLACK_NS = 5 * CYCLE_NS
 # /diagnostics: stamped by the controller's clock, the /clock its executor last took, which
 # may trail the recorder's by as long as that thread waited for the interpreter.
 DIAGNOSTICS_LAG_NS = 500 * CYCLE_NS
+# The recorder stamps a message when it takes it, as rosbag2 does: one that a stalled process
+# delivered late is recorded late (one of 1200 by 53 ms in a loaded CI run). A clock error would
+# shift them all, so each topic's 99th percentile is held to the slack, its worst to this.
+WORST_LAG_NS = 500 * CYCLE_NS
 
 
 def test_a_lockstep_bag_plays_back_on_the_arms_timeline(lockstep_run: RunResult) -> None:
@@ -174,25 +176,29 @@ def test_a_lockstep_bag_plays_back_on_the_arms_timeline(lockstep_run: RunResult)
     stamps: dict[str, list[int]] = {}
     with Reader(lockstep_run.bag) as bag:
         assert bag.ros_distro == "jazzy"
-    with AnyReader([lockstep_run.bag]) as reader:  # playback order: by record timestamp
-        last_record = -1
-        for connection, record_ns, raw in reader.messages():
-            assert record_ns >= last_record
-            last_record = record_ns
-            header = getattr(reader.deserialize(raw, connection.msgtype), "header", None)
-            if header is None:
-                continue
-            stamp_ns = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
-            offsets.setdefault(connection.topic, []).append(record_ns - stamp_ns)
-            stamps.setdefault(connection.topic, []).append(stamp_ns)
-        bag_start, bag_end = reader.start_time, reader.end_time - 1
+    reader = Bag(lockstep_run.bag)
+    record_times = []
+    for message in reader.messages():  # playback order: by record timestamp
+        record_ns = message.log_time_ns
+        assert not record_times or record_ns >= record_times[-1]
+        record_times.append(record_ns)
+        header = getattr(reader.decode(message), "header", None)
+        if header is None:
+            continue
+        stamp_ns = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+        offsets.setdefault(message.topic, []).append(record_ns - stamp_ns)
+        stamps.setdefault(message.topic, []).append(stamp_ns)
+    bag_start, bag_end = record_times[0], record_times[-1]
     assert {"/joint_states", "/torque_command", "/saip_controller/state",
             "/lwr_sim/link_status", "/diagnostics"} <= offsets.keys()
     for topic, topic_offsets in offsets.items():
         lags = np.array(topic_offsets)
-        late = DIAGNOSTICS_LAG_NS if topic == "/diagnostics" else RECORD_SLACK_NS
         assert lags.min() >= -RECORD_SLACK_NS, (topic, lags.min())
-        assert lags.max() <= late, (topic, lags.max())
+        if topic == "/diagnostics":
+            assert lags.max() <= DIAGNOSTICS_LAG_NS, (topic, lags.max())
+        else:
+            assert np.percentile(lags, 99) <= RECORD_SLACK_NS, (topic, np.percentile(lags, 99))
+            assert lags.max() <= WORST_LAG_NS, (topic, lags.max())
         # played back in record order, each topic's stamps never go back
         assert np.all(np.diff(stamps[topic]) >= 0), topic
     # the timeline spans the simulated run: from its first cycle to its last
