@@ -93,7 +93,12 @@ def test_list_names_the_topics_sorted_with_their_types() -> None:
     assert not any(line.startswith('/_') for line in lines)  # hidden topics only on request
     plain = listed('', {STATES, SAIP})
     assert not any(' ' in line for line in plain)
-    assert int(ros2('topic', 'list', '-c').stdout) >= len(expected)
+
+    def counted() -> int | None:  # a fresh process again: until discovery has found them all
+        count = int(ros2('topic', 'list', '-c').stdout)
+        return count if count >= len(plain) else None
+
+    assert wait_until(counted, f'ros2 topic list -c to count {plain}', 60.0) == len(plain)
 
 
 @pytest.mark.usefixtures('publishers')

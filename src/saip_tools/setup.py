@@ -16,12 +16,15 @@ setup(
     zip_safe=True,
     maintainer="SAIP developers",
     maintainer_email="saip-dev@example.org",
-    description="Tools for the SAIP workspace: a rosbag2 recorder and a lossy link relay",
+    description="Tools for the SAIP workspace: a rosbag2 recorder, a lossy link relay and "
+                "setpoint senders",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
             "record = saip_tools.record:main",
             "lossy_relay = saip_tools.lossy_relay:main",
+            "send_pose = saip_tools.send_setpoint:send_pose_main",
+            "send_joints = saip_tools.send_setpoint:send_joints_main",
         ],
     },
 )
