@@ -22,6 +22,7 @@ from typing import Any
 import yaml
 
 from saip_bringup.demo_set import RECORDED_TOPICS as DEFAULT_TOPICS
+from saip_common.values import BadValueError, finite_number, number_items
 
 EVENT_KINDS = ("pose", "joints", "set", "push", "phantom")
 REFERENCE_KINDS = ("joint_sine",)
@@ -107,17 +108,18 @@ class Scenario:
 
 
 def _number(source: str, where: str, value: object, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ScenarioError(source, where, f"{value!r} is not a finite number")
-    if positive and value <= 0:
-        raise ScenarioError(source, where, f"{value!r} must be > 0")
-    return float(value)
+    try:
+        return finite_number(value, positive=positive)
+    except BadValueError as problem:
+        raise ScenarioError(source, where, f"{value!r}: {problem}") from None
 
 
 def _vector(source: str, where: str, value: object, n: int | None = None) -> tuple[float, ...]:
-    if not isinstance(value, list | tuple) or (n is not None and len(value) != n):
-        raise ScenarioError(source, where, f"{value!r} is not a list of {n or 'some'} numbers")
-    return tuple(_number(source, f"{where}[{i}]", v) for i, v in enumerate(value))
+    try:
+        items = number_items(value, n)
+    except BadValueError as problem:
+        raise ScenarioError(source, where, f"{value!r}: {problem}") from None
+    return tuple(_number(source, f"{where}[{i}]", v) for i, v in enumerate(items))
 
 
 def _event(source: str, i: int, raw: object) -> Event:

@@ -15,7 +15,6 @@ k = mass / (timeconst * dampratio)**2 N/m when the arm is much heavier than the 
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import Enum
@@ -25,6 +24,8 @@ from typing import Any
 import mujoco
 import numpy as np
 import yaml
+
+from saip_common.values import BadValueError, finite_number, number_items
 
 
 class SceneError(ValueError):
@@ -123,22 +124,18 @@ def _mapping(path: str, raw: object, allowed: set[str], required: set[str]) -> M
 
 
 def _number(path: str, value: object, *, positive: bool = False, nonneg: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise SceneError(path, value, "must be a number")
-    number = float(value)
-    if not math.isfinite(number):
-        raise SceneError(path, value, "must be finite")
-    if positive and number <= 0.0:
-        raise SceneError(path, value, "must be > 0")
-    if nonneg and number < 0.0:
-        raise SceneError(path, value, "must be >= 0")
-    return number
+    try:
+        return finite_number(value, positive=positive, nonneg=nonneg)
+    except BadValueError as problem:
+        raise SceneError(path, value, str(problem)) from None
 
 
 def _vector(path: str, value: object, length: int, *, positive: bool = False) -> tuple[float, ...]:
-    if not isinstance(value, list | tuple) or len(value) != length:
-        raise SceneError(path, value, f"must be a list of {length} numbers")
-    return tuple(_number(f"{path}[{i}]", v, positive=positive) for i, v in enumerate(value))
+    try:
+        items = number_items(value, length)
+    except BadValueError as problem:
+        raise SceneError(path, value, str(problem)) from None
+    return tuple(_number(f"{path}[{i}]", v, positive=positive) for i, v in enumerate(items))
 
 
 def _pose(path: str, raw: object) -> Pose:

@@ -11,12 +11,13 @@ cores validate their parameters with this module alone.
 from __future__ import annotations
 
 import dataclasses
-import math
 import numbers
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from enum import Enum
 from typing import Any, Generic, TypeVar
+
+from .values import BadValueError, finite_number, number_items
 
 P = TypeVar("P")
 ParameterValue = bool | int | float | str | Enum | tuple[float, ...]
@@ -93,21 +94,17 @@ class ParamSpec:
             return int(value)
         if self.type is ParamType.DOUBLE:
             return self._number(value, value)
-        if isinstance(value, str | bytes) or not hasattr(value, "__len__"):
-            raise ParameterError(self.name, value, "must be a list of numbers")
-        items = list(value)  # type: ignore[call-overload]
-        if self.length is not None and len(items) != self.length:
-            raise ParameterError(
-                self.name, value, f"must have {self.length} elements, got {len(items)}"
-            )
+        try:
+            items = number_items(value, self.length)
+        except BadValueError as problem:
+            raise ParameterError(self.name, value, str(problem)) from None
         return tuple(self._number(item, value) for item in items)
 
     def _number(self, element: object, shown: object) -> float:
-        if isinstance(element, bool) or not isinstance(element, numbers.Real):
-            raise ParameterError(self.name, shown, f"{element!r} is not a number")
-        number = float(element)
-        if not math.isfinite(number):
-            raise ParameterError(self.name, shown, "must be finite")
+        try:
+            number = finite_number(element)
+        except BadValueError as problem:
+            raise ParameterError(self.name, shown, str(problem)) from None
         self._check_bounds(number, shown)
         return number
 
