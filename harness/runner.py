@@ -37,8 +37,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from builtin_interfaces.msg import Duration, Time
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
+from rclpy.duration import Duration as RclpyDuration
+from rclpy.time import Time as RclpyTime
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -501,8 +503,7 @@ class _Driver:
 
 
 def _stamp(t: float) -> Time:
-    sec, nanosec = divmod(round(t * NS), NS)
-    return Time(sec=sec, nanosec=nanosec)
+    return RclpyTime(nanoseconds=round(t * NS)).to_msg()
 
 
 def joints_trajectory(event: Event) -> JointTrajectory:
@@ -527,9 +528,9 @@ def reference_trajectory(ref: Reference) -> JointTrajectory:
     points = []
     for k in range(n + 1):
         r, rd, rdd = ref.at(ref.start + k * ref.period)
-        sec, nanosec = divmod(round(k * ref.period * NS), NS)
+        since_start = RclpyDuration(nanoseconds=round(k * ref.period * NS)).to_msg()
         points.append(JointTrajectoryPoint(positions=r, velocities=rd, accelerations=rdd,
-                                           time_from_start=Duration(sec=sec, nanosec=nanosec)))
+                                           time_from_start=since_start))
     msg.points = points
     return msg
 

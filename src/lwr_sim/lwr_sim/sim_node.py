@@ -70,7 +70,8 @@ NS_PER_S = 1_000_000_000
 
 
 def stamp_of(cycle: int, cycle_ns: int) -> tuple[int, int]:
-    """Simulation time of a cycle as a stamp (sec, nanosec); exact integer nanoseconds."""
+    """Simulation time of a cycle as a stamp (sec, nanosec); exact integer nanoseconds, and
+    no ``rclpy.time.Time`` built on the 1 kHz path (the setpoint and offline paths use it)."""
     return divmod(cycle * cycle_ns, NS_PER_S)
 
 

@@ -133,7 +133,7 @@ class SaipControllerNode(Node):
         except CdrError as exc:
             self._refuse(RejectedInputError("state_malformed", f"not a JointState: {exc}"))
             return
-        stamp_ns = msg.sec * 1_000_000_000 + msg.nanosec
+        stamp_ns = msg.sec * 1_000_000_000 + msg.nanosec  # 1 kHz: no rclpy Time per state
         session = self._cycle.session(stamp_ns, now, p.state_timeout)
         try:
             if session.out_of_order:

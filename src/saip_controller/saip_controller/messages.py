@@ -15,6 +15,8 @@ import pinocchio as pin
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import Pose
 from nav_msgs.msg import Path
+from rclpy.duration import Duration as RclpyDuration
+from rclpy.time import Time as RclpyTime
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -132,11 +134,11 @@ def homogeneous_to_pose(H: np.ndarray, pose: Pose) -> None:
 
 
 def _duration_s(d: Duration) -> float:
-    return d.sec + d.nanosec * 1e-9
+    return RclpyDuration.from_msg(d).nanoseconds * 1e-9
 
 
 def _stamp_ns(t: Time) -> int:
-    return t.sec * 1_000_000_000 + t.nanosec
+    return RclpyTime.from_msg(t).nanoseconds
 
 
 def joint_trajectory_plan(msg: JointTrajectory, order: JointOrder, limits: JointLimits

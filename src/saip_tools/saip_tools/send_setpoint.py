@@ -24,6 +24,7 @@ from collections.abc import Callable, Sequence
 import rclpy
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import Log
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -119,8 +120,7 @@ class Sender:
         msg.joint_names = list(JOINT_NAMES)
         point = JointTrajectoryPoint()
         point.positions = [float(v) for v in positions]
-        point.time_from_start.sec, nanosec = divmod(round(duration_s * 1e9), 1_000_000_000)
-        point.time_from_start.nanosec = nanosec
+        point.time_from_start = Duration(seconds=duration_s).to_msg()
         msg.points = [point]
         self.publisher(JointTrajectory, "target_joints", timeout_s).publish(msg)
         moved = lambda: bool(self._states) and (  # noqa: E731
