@@ -7,9 +7,9 @@ than real time; the sweeps of the experiments use it. Per cycle k ≥ 1:
 
 1. the events of cycle k that act on the world (push, phantom move) are applied: the DDS
    runner applies them while the simulator is paused after publishing state k − 1;
-2. simulator: ``FriLink.tick`` closes cycle k − 1 (the answer to state k − 1 counts, else the
-   held command or the brakes), ``World.step`` advances one cycle, state k is "published"
-   (``FriLink.state_sent``);
+2. simulator, in the node's own per-cycle order (`SimCycle`): ``FriLink.tick`` closes cycle
+   k − 1 (the answer to state k − 1 counts, else the held command or the brakes), the world
+   advances one cycle, state k is "published" (``FriLink.state_sent``);
 3. controller, on state k, by the node's own per-state rules (`StateCycle`): a parameter
    change takes effect at this cycle boundary; the first state holds the pose found then;
    setpoints of cycle k (pose, joints, reference samples) are in; ``SaipController.step``;
@@ -41,8 +41,8 @@ from harness.picture import world_of
 from harness.runner import PERIOD_S, joints_trajectory, reference_trajectory
 from harness.scenario import Event, Scenario
 from lwr_description import urdf_path
-from lwr_sim.fri import FriLink
 from lwr_sim.scene import Pose
+from lwr_sim.sim_cycle import SimCycle
 from saip_controller.core import RobotModel, SaipOutput, SaipParameters, SaipTarget, apply_changes
 from saip_controller.core.state_cycle import StateCycle
 from saip_controller.messages import (
@@ -183,7 +183,6 @@ def run_offline(scenario: Scenario, first_answer_cycle: int = 0,
     if abs(cycle_s - PERIOD_S) > 1e-12:
         raise ValueError(f"{scenario.source}: cycle_time {cycle_s} s; events are in 1 ms "
                          "cycles like the DDS runner's")
-    link = FriLink(world.params, world.joint_limits)
     ctl = _Controller(scenario)
     if tuple(ctl.model.joint_names) != tuple(world.joint_names):
         raise ValueError(f"controller joints {ctl.model.joint_names} are not the world's "
@@ -197,9 +196,10 @@ def run_offline(scenario: Scenario, first_answer_cycle: int = 0,
     applied: list[tuple[str, int]] = []
     status_every = world.params.status_decimation
     result = world.reset()
+    sim = SimCycle(world, world.params, result)
+    link = sim.link
     for k in range(n_cycles):
         t = k * cycle_s
-        stamp = divmod(k * round(cycle_s * NS), NS)
         items = timeline.get(k, [])
         if k > 0:
             for kind, item in items:  # the world changes while the simulator is paused
@@ -208,9 +208,9 @@ def run_offline(scenario: Scenario, first_answer_cycle: int = 0,
                                      item.data["duration"])
                 elif kind == "event" and item.kind == "phantom":
                     world.set_phantom_pose(Pose(xyz=tuple(item.data["xyz"])))
-            decision = link.tick((k - 1) * cycle_s, result.q, result.qd)
-            result = world.step(decision.tau, braking=decision.braking)
-        link.state_sent(stamp, t)
+            sim.close((k - 1) * cycle_s)
+            result = world.observe()
+        stamp = sim.state_sent(t)
         _record_world(tables, k, t, result)
         if k % status_every == 0:
             s = link.status()

@@ -1,8 +1,9 @@
 """The ``lwr_sim`` node: the MuJoCo LWR 4+ behind an FRI-like link, over DDS or FRI 1.0 UDP.
 
-A thin shell: `World` (MuJoCo) and `FriLink` (FRI semantics) do the work; this node moves
-their data to and from messages. One cycle, in the main thread (never an rclpy timer, whose
-period drifts):
+A thin shell: `World` (MuJoCo) and `FriLink` (FRI semantics) do the work, in the per-cycle
+order of `lwr_sim.sim_cycle.SimCycle`, which the offline runner shares; this node moves their
+data to and from messages. One cycle, in the main thread (never an rclpy timer, whose period
+drifts):
 
 1. the state goes out on ``joint_states`` at the cycle's slot, stamped with the simulation
    time, which the controller echoes in its ``torque_command``;
@@ -52,13 +53,14 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
 from lwr_description import BASE_FRAME
-from lwr_sim.fri import CommandVerdict, CycleDecision, FriLink, Mode
+from lwr_sim.fri import CommandVerdict, CycleDecision, Mode
 from lwr_sim.krc_udp import Command, KrcUdpLink
 from lwr_sim.loop_record import LoopRecord
 from lwr_sim.peak_window import PeakWindow
 from lwr_sim.scene import Pose, Scene, SceneError, load_scene
+from lwr_sim.sim_cycle import SimCycle, stamp_of
 from lwr_sim.sim_parameters import SCHEMA, SimParameters
-from lwr_sim.world import JointSample, StepResult, World, WorldError
+from lwr_sim.world import StepResult, World, WorldError
 from saip_common.cdr import CdrError, JointStateEncoder, TorqueCommandDecoder, TorqueCommandView
 from saip_common.hot_loop import CYCLE_QOS, PUBLISH_QOS, GcPacer, HotSubscription, run_cycle_node
 from saip_common.ros import ParameterBinding
@@ -66,13 +68,6 @@ from saip_msgs.msg import ContactStatus, LinkStatus, TorqueCommand
 from saip_msgs.srv import ApplyPush, SetPhantomPose
 
 NODE_NAME = "lwr_sim"
-NS_PER_S = 1_000_000_000
-
-
-def stamp_of(cycle: int, cycle_ns: int) -> tuple[int, int]:
-    """Simulation time of a cycle as a stamp (sec, nanosec); exact integer nanoseconds, and
-    no ``rclpy.time.Time`` built on the 1 kHz path (the setpoint and offline paths use it)."""
-    return divmod(cycle * cycle_ns, NS_PER_S)
 
 
 class LwrSimNode(Node):
@@ -87,7 +82,6 @@ class LwrSimNode(Node):
         self._names = tuple(self._world.joint_names)
         self._index = {name: i for i, name in enumerate(self._names)}
         self._nan_command = np.full(len(self._names), np.nan)
-        self._cycle_ns = round(p.cycle_time * NS_PER_S)
         self.lockstep = p.clock_mode == "lockstep"
         self._lock = threading.Lock()  # FriLink and World: cycle thread vs service callbacks
         self._running = threading.Event()
@@ -129,7 +123,7 @@ class LwrSimNode(Node):
         # commands are decoded from their bytes (`saip_common.cdr`, docs/performance.md).
         self._state_encoder = JointStateEncoder(self._names, BASE_FRAME)
         self._command_decoder = TorqueCommandDecoder(self._names)
-        self._stamp = stamp_of(0, self._cycle_ns)
+        self._stamp = self._sim.stamp()
         self.get_logger().info(
             f"{len(self._names)} joints, {p.clock_mode} clock, cycle {p.cycle_time * 1e3:g} ms, "
             f"gravity {'by the robot' if p.gravity_by_robot else 'not compensated'}, "
@@ -147,7 +141,7 @@ class LwrSimNode(Node):
 
     def _counters(self) -> dict[str, int]:
         with self._lock:
-            s = self._link.status()
+            s = self._sim.link.status()
         return {"cycles": s.cycles, "answered": s.answered, "total_misses": s.total_misses,
                 "late": s.late, "duplicates": s.duplicates, "rejected": s.rejected,
                 "unknown_stamps": s.unknown_stamps}
@@ -158,7 +152,7 @@ class LwrSimNode(Node):
         if path and self._record_base is not None:
             base = self._record_base
             counters = {k: v - base[k] for k, v in self._counters().items()}
-            self.record.write(Path(path), {**counters, "mode": self._link.mode.name})
+            self.record.write(Path(path), {**counters, "mode": self._sim.link.mode.name})
 
     def destroy_node(self) -> None:
         """Release the hot subscription's wait set (or the KRC's socket), then the node."""
@@ -174,12 +168,10 @@ class LwrSimNode(Node):
     # --- the cycle -------------------------------------------------------------------------
 
     def _reset_link(self, result: StepResult) -> None:
-        self._link = FriLink(self._params.current, self._world.joint_limits)
+        self._sim = SimCycle(self._world, self._params.current, result)
         self._contacts = PeakWindow()
         self.record = LoopRecord(self._params.current.cycle_time)
         self._record_base: dict[str, int] | None = None  # link counters when recording began
-        self._sample = JointSample(q=result.q, qd=result.qd, tau_msr=result.tau_msr)
-        self._cycle = 0
 
     def run(self) -> None:
         """The cycle loop, until `stop` or shutdown; call from the main thread."""
@@ -213,7 +205,7 @@ class LwrSimNode(Node):
 
     def _pause_if_due(self) -> None:
         """``pause_at_cycle``: pause once the state of that cycle is out."""
-        if self._cycle == self._params.current.pause_at_cycle:
+        if self._sim.cycle == self._params.current.pause_at_cycle:
             self._paused = True
 
     def _take_answer(self, until: float) -> None:
@@ -238,11 +230,9 @@ class LwrSimNode(Node):
                 self._on_command(msg)
 
     def _close_cycle(self) -> CycleDecision:
-        """Close the cycle (`FriLink.tick`) and step the physics with the torque it decides."""
+        """Close the cycle and step the physics with the torque the link decides (`SimCycle`)."""
         with self._lock:
-            decision = self._link.tick(self._link_time(), self._sample.q, self._sample.qd)
-            self._sample = self._world.advance(decision.tau, braking=decision.braking)
-            self._cycle += 1
+            decision = self._sim.close(self._link_time())
         if self._record_base is None and decision.answered:
             self._record_base = self._counters()  # the loop is closed: measure from here
         if self._record_base is not None and not self.lockstep:
@@ -271,19 +261,19 @@ class LwrSimNode(Node):
     def _link_time(self) -> float:
         """The time the link measures latency in: simulated in lockstep, wall otherwise."""
         if self.lockstep:
-            return self._cycle * self._params.current.cycle_time
+            return self._sim.cycle * self._params.current.cycle_time
         return time.monotonic()
 
     def _publish_state(self) -> None:
-        r = self._sample
-        self._stamp = stamp = stamp_of(self._cycle, self._cycle_ns)
+        r = self._sim.sample
+        self._stamp = stamp = self._sim.stamp()
         with self._lock:
             if self._krc is not None:
-                self._krc.prepare(stamp, self._cycle * self._params.current.cycle_time, r,
-                                  self._link.interface_statistics(),
-                                  braking=self._link.mode is Mode.MONITOR)
+                self._krc.prepare(stamp, self._sim.cycle * self._params.current.cycle_time, r,
+                                  self._sim.link.interface_statistics(),
+                                  braking=self._sim.link.mode is Mode.MONITOR)
             now = self._link_time()
-            self._link.state_sent(stamp, now)
+            self._sim.state_sent(now)
             if self._krc is not None:  # the loop's datagram first, the observers' copy after
                 self._krc.send()
         self._pub_state.publish(self._state_encoder.encode(*stamp, r.q, r.qd, r.tau_msr))
@@ -293,7 +283,7 @@ class LwrSimNode(Node):
     def _publish_aux(self) -> None:
         """This cycle's other topics, once its command is in (or missed), each at its own
         decimation; the contact topics carry their window's peak cycle (`PeakWindow`)."""
-        cycle = self._cycle
+        cycle = self._sim.cycle
         stamp = Time(sec=self._stamp[0], nanosec=self._stamp[1])
         p = self._params.current
         if _due(cycle, p.clock_decimation, 1):
@@ -314,12 +304,12 @@ class LwrSimNode(Node):
             self._contacts.offer(cycle, r)
             if contacts_due:
                 peak_cycle, peak = self._contacts.take() or (cycle, r)
-                sec, nanosec = stamp_of(peak_cycle, self._cycle_ns)
+                sec, nanosec = stamp_of(peak_cycle, self._sim.cycle_ns)
                 self._publish_contacts(Time(sec=sec, nanosec=nanosec), peak)
 
     def _status_msg(self, stamp: Time) -> LinkStatus:
         with self._lock:
-            s = self._link.status()
+            s = self._sim.link.status()
         msg = LinkStatus(
             mode=LinkStatus.MODE_COMMAND if s.mode is Mode.COMMAND else LinkStatus.MODE_MONITOR,
             quality=int(s.quality), braking=s.mode is Mode.MONITOR, reason=s.reason.value,
@@ -359,10 +349,10 @@ class LwrSimNode(Node):
         stamp, tau, reason = self._decode(raw)
         with self._lock:
             if reason is not None:  # counted as rejected by the link, like a non-finite one
-                verdict = self._link.on_command(None, self._nan_command, 0.0)
+                verdict = self._sim.link.on_command(None, self._nan_command, 0.0)
             else:
-                verdict = self._link.on_command(stamp, tau, self._link_time())
-            latency = self._link.last_latency
+                verdict = self._sim.link.on_command(stamp, tau, self._link_time())
+            latency = self._sim.link.last_latency
         if (verdict in (CommandVerdict.ACCEPTED, CommandVerdict.LATE) and not self.lockstep
                 and self._record_base is not None):
             self.record.command(latency)
