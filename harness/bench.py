@@ -15,7 +15,9 @@ Four runs, one after the other, each in its own processes and ROS domain:
 2. ``floor``: the raw, hot-wait-set rclpy ping-pong in the same placement (the best loop two
    rclpy processes get here), its round trips replayed through the FRI link;
 3. ``inprocess``: world + SAIP step in one process, no middleware;
-4. ``baseline``: the naive rclpy ping/pong loop (harness.bench_loops).
+4. ``baseline``: the naive rclpy ping/pong loop (harness.bench_loops);
+5. ``offline``: the demo scenario through the offline runner (`harness.offline`, what the
+   experiments' sweeps use): simulated seconds per wall second.
 
 CPU share, CPU per cycle and RSS of every process are sampled from /proc once a second. The loop
 ends apply their own real-time parameters (``thread_priority`` 50 unless ``--no-rt``,
@@ -47,6 +49,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from harness.bags import Bag
+from harness.offline import run_offline
 from harness.processes import (
     CONTROLLER_CPU,
     RECORDER_CPU,
@@ -61,6 +64,7 @@ from harness.processes import (
     wait_until,
 )
 from harness.runner import LINKS, free_udp_ports
+from harness.scenario import load_scenario
 from harness.system import SystemClient
 from lwr_description import JOINT_NAMES, urdf_path
 from lwr_sim.fri import FriLink, Mode
@@ -373,6 +377,14 @@ def run_baseline(out: Path, duration_s: float) -> dict[str, object]:
     return result
 
 
+def run_offline_demo() -> dict[str, object]:
+    """The demo scenario offline, in this process: how much faster than real time."""
+    scenario = load_scenario(ROOT / "config" / "demo.yaml")
+    run = run_offline(scenario, on_progress=lambda _: None)
+    return {"scenario": "config/demo.yaml", "simulated_s": scenario.duration,
+            "wall_s": run.wall_time_s, "real_time_factor": scenario.duration / run.wall_time_s}
+
+
 def plot(out: Path) -> None:
     """Latency histogram and period jitter over time, from the simulator's record."""
     record = json.loads((out / "sim_record.json").read_text())
@@ -484,6 +496,7 @@ def main() -> None:
         result["floor"] = run_floor(out, args.floor_duration, rt, tuple(args.loop_cpus))
         result["inprocess"] = run_inprocess(out, args.inprocess_duration, rt)
         result["baseline"] = run_baseline(out, args.baseline_duration)
+        result["offline"] = run_offline_demo()
     result["targets"] = TARGETS
     result["met"] = verdict(result)
     result["load_average"] = os.getloadavg()

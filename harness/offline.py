@@ -50,6 +50,7 @@ from saip_controller.messages import (
     homogeneous_to_pose,
     joint_trajectory_plan,
     pose_to_homogeneous,
+    pose_values,
 )
 
 NS = 1_000_000_000
@@ -91,15 +92,14 @@ class _Table:
                       {k: v[: self.rows][keep] for k, v in self.fields.items()})
 
 
+_POSE_FIELDS = ("position.x", "position.y", "position.z", "orientation.x", "orientation.y",
+                "orientation.z", "orientation.w")
+
+
 def _pose_fields(prefix: str, H: np.ndarray) -> dict[str, float]:
-    """A pose as the bag flattens it (``prefix.position.x`` ... ``prefix.orientation.w``)."""
-    msg = PoseMsg()
-    homogeneous_to_pose(H, msg)
-    p, o = msg.position, msg.orientation
-    return {f"{prefix}.position.x": p.x, f"{prefix}.position.y": p.y,
-            f"{prefix}.position.z": p.z, f"{prefix}.orientation.x": o.x,
-            f"{prefix}.orientation.y": o.y, f"{prefix}.orientation.z": o.z,
-            f"{prefix}.orientation.w": o.w}
+    """A pose as the bag flattens it (``prefix.position.x`` ... ``prefix.orientation.w``), by
+    the node's own conversion (`pose_values`), without a message object per cycle."""
+    return {f"{prefix}.{name}": v for name, v in zip(_POSE_FIELDS, pose_values(H), strict=True)}
 
 
 def _setpoint_pose(xyz: list[float], quat_xyzw: tuple[float, ...]) -> np.ndarray:
