@@ -138,7 +138,12 @@ def _duration_s(d: Duration) -> float:
 
 
 def _stamp_ns(t: Time) -> int:
-    return RclpyTime.from_msg(t).nanoseconds
+    """A setpoint's stamp [ns]; one before the epoch is refused (rclpy's Time has none)."""
+    try:
+        return RclpyTime.from_msg(t).nanoseconds
+    except ValueError as exc:
+        raise RejectedInputError("setpoint_malformed",
+                                 f"stamp {t.sec} s {t.nanosec} ns: {exc}") from None
 
 
 def joint_trajectory_plan(msg: JointTrajectory, order: JointOrder, limits: JointLimits

@@ -122,6 +122,11 @@ def test_a_trajectory_is_reordered_and_missing_derivatives_stay_missing() -> Non
     assert plan.accelerations == (None,)
 
 
+def stamped(msg: JointTrajectory, sec: int) -> JointTrajectory:
+    msg.header.stamp.sec = sec
+    return msg
+
+
 def two_points(**second: list[float]) -> JointTrajectory:
     msg = trajectory(list(NAMES), positions=[0.0] * 3)
     msg.points.append(JointTrajectoryPoint(**second))
@@ -132,6 +137,7 @@ def two_points(**second: list[float]) -> JointTrajectory:
     ("msg", "kind"),
     [
         (JointTrajectory(joint_names=list(NAMES)), "setpoint_malformed"),
+        (stamped(trajectory(list(NAMES), positions=[0.0] * 3), -1), "setpoint_malformed"),
         (trajectory(list(NAMES), positions=[0.0, 0.0]), "setpoint_malformed"),
         (trajectory(list(NAMES), positions=[0.0] * 3, velocities=[0.0]), "setpoint_malformed"),
         (trajectory(["a", "b", "z"], positions=[0.0] * 3), "setpoint_names"),
