@@ -19,6 +19,7 @@ import argparse
 import math
 import sys
 import time
+from collections import deque
 from collections.abc import Callable, Sequence
 
 import rclpy
@@ -38,6 +39,10 @@ CONTROLLER = "/saip_controller"
 BASE_FRAME = "lwr_base_link"
 SETPOINT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)  # the controller's
 RESEND_S = 0.5  # a pose is resent until it shows (idempotent); a trajectory is sent once
+# Discovery is asymmetric: the writer may see the controller's reader before that reader has
+# matched the writer, and a sample sent in between is lost. A trajectory is sent this long
+# after the match (a pose is resent instead).
+SETTLE_S = 0.5
 POSITION_TOLERANCE_M = 1e-9  # the target shown in ~/state is the one sent, to rounding
 
 
@@ -51,7 +56,7 @@ class Sender:
     def __init__(self, controller: str = CONTROLLER) -> None:
         self.controller = controller.rstrip("/")
         self.node = Node("send_setpoint")
-        self._states: list[SaipState] = []
+        self._states: deque[SaipState] = deque(maxlen=1)  # the newest ~/state
         self._refusals: list[str] = []
         self.node.create_subscription(SaipState, f"{self.controller}/state",
                                       self._states.append, qos_profile_sensor_data)
@@ -122,7 +127,10 @@ class Sender:
         point.positions = [float(v) for v in positions]
         point.time_from_start = Duration(seconds=duration_s).to_msg()
         msg.points = [point]
-        self.publisher(JointTrajectory, "target_joints", timeout_s).publish(msg)
+        publisher = self.publisher(JointTrajectory, "target_joints", timeout_s)
+        settled = time.monotonic() + SETTLE_S
+        self.spin_until(lambda: time.monotonic() >= settled, SETTLE_S)
+        publisher.publish(msg)
         moved = lambda: bool(self._states) and (  # noqa: E731
             self._states[-1].target_pose.position != before)
         if not self.spin_until(moved, timeout_s):

@@ -10,7 +10,7 @@ pose on a new session). What is not: decoding, message checks, publishing, loggi
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,10 +21,9 @@ from .saip_step import SaipController, SaipOutput, SaipTarget
 from .trajectory import Plan, TargetFollower
 
 
-@dataclass(frozen=True, kw_only=True)
-class Session:
+class Session(NamedTuple):
     """Where a state's stamp falls in the stream; stamps [ns], times [s] of any monotonic
-    clock.
+    clock. (Records of the 1 kHz path are named tuples: half a frozen dataclass' cost.)
 
     Stamps newer by at most the state timeout continue the session, however long the gap in
     time (a paused lockstep simulator). Otherwise, within a live stream, a stamp not newer is
@@ -44,8 +43,7 @@ class Session:
         return not (self.first or self.continuous)
 
 
-@dataclass(frozen=True, kw_only=True)
-class CycleResult:
+class CycleResult(NamedTuple):
     """One state's step: the output, and the target it was computed for."""
 
     output: SaipOutput
