@@ -63,7 +63,7 @@ from harness.processes import (
     rt_prefix,
     wait_until,
 )
-from harness.runner import LINKS, free_udp_ports
+from harness.runner import LINKS, free_udp_ports, recorder_node
 from harness.scenario import load_scenario
 from harness.system import SystemClient
 from lwr_description import JOINT_NAMES, urdf_path
@@ -246,6 +246,9 @@ def run_system(out: Path, duration_s: float, rt: bool, record_all: bool,
         recorder = procs.start("recorder", [*rt_prefix(recorder_cpu, rt, RECORDER_RT_PRIORITY),
                                             installed_executable("saip_tools", "record"),
                                             "-o", str(bag), *topics])
+        for topic in ("/torque_command", "/saip_controller/state"):  # the controller's: the
+            # recorder subscribes now, not in the loop's first seconds
+            client.wait_for_subscription(topic, recorder_node(recorder), 60.0)
         sim = procs.start("lwr_sim", [installed_executable("lwr_sim"), "--ros-args",
                                       "-p", f"loop_record_file:={record_file}",
                                       *loop_args(rt, sim_cpu, [*node_params, *sim_params]),

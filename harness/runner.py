@@ -243,12 +243,10 @@ def _run_once(scenario: Scenario, out_dir: Path, clock_mode: str, install: Path 
                                             *scenario.record])
         for topic in scenario.record:
             if topic != "/diagnostics":
-                recorder.wait_for_output(f"Subscribed to topic '{topic}'", timeout_s=60.0)
+                client.wait_for_subscription(topic, recorder_node(recorder), 60.0)
         # The controller must be listening before the first cycle is stepped: a state it
         # misses, or answers after lockstep_timeout, would make the run depend on start-up.
-        wait_until(lambda: any(info.node_name == "saip_controller" for info in
-                               client.node.get_subscriptions_info_by_topic("/joint_states")),
-                   "saip_controller subscribed to /joint_states", 60.0)
+        client.wait_for_subscription("/joint_states", "saip_controller", 60.0)
         status = client.collect(LinkStatus, "/lwr_sim/link_status")
         tool = client.collect(PoseStamped, "/lwr_sim/tool_pose")
         if clock_mode == "lockstep":  # every cycle, to stop at exact ones
@@ -332,6 +330,11 @@ def _check_first_answer(states: Collector | None) -> None:
                    "the controller's answer to state 1", ANSWER_WAIT_S, POLL_S)
     except WaitTimeoutError:
         raise RunDisturbedError("no answer to state 1 seen") from None
+
+
+def recorder_node(recorder: RosProcess) -> str:
+    """The node name of a started ``saip_tools record`` (its process id in it)."""
+    return f"saip_record_{recorder.pid}"
 
 
 def _stop_recording(recorder: RosProcess, control: _SimControl | None, bag: Path,

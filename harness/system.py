@@ -142,6 +142,14 @@ class SystemClient:
         wait_until(lambda: len(collector) >= count, f"{count} messages", timeout_s)
         return collector.snapshot()
 
+    def wait_for_subscription(self, topic: str, node_name: str,
+                              timeout_s: float = DEFAULT_TIMEOUT_S) -> None:
+        """Until the graph shows ``node_name``'s subscription to ``topic`` (a graph event,
+        not a log line of the node's)."""
+        wait_until(lambda: any(info.node_name == node_name for info in
+                               self.node.get_subscriptions_info_by_topic(topic)),
+                   f"{node_name} subscribed to {topic}", timeout_s)
+
     # --- parameters ------------------------------------------------------------------------
 
     def _param_client(self, node: str) -> AsyncParameterClient:

@@ -29,6 +29,7 @@ from rosproc import ProcessGroup, isolate_this_process
 
 from harness.bags import Bag
 from harness.processes import installed_executable
+from harness.runner import recorder_node
 from harness.system import SystemClient, sleep_sim
 from saip_msgs.msg import SaipState
 
@@ -105,9 +106,12 @@ def test_the_bag_of_a_run_holds_every_message(system: System, tmp_path: Path) ->
     recorder = system.procs.start("recorder", [installed_executable("saip_tools", "record"),
                                                "-o", str(bag), *topics])
     for topic in topics:
-        recorder.wait_for_output(f"Subscribed to topic '{topic}'", timeout_s=60.0)
+        system.client.wait_for_subscription(topic, recorder_node(recorder), 60.0)
     system.client.send_pose((0.45, 0.1, 0.5), quat(system.states.snapshot()[-1].tool_pose))
-    sleep_sim(system.states, 1.0)
+    # A subscription in the graph is not yet matched by its publisher (discovery is
+    # asymmetric): a loaded clean-clone CI run recorded its first command 230 ms (simulated)
+    # after the state; each topic then records every message from its first one on.
+    sleep_sim(system.states, 2.0)
     system.client.sim("pause", True)
     recorder.send(signal.SIGINT)
     assert recorder.wait(timeout_s=30.0) == 0, recorder.output()

@@ -30,6 +30,7 @@ from rosbags.typesys import Stores, get_typestore
 from test_recorder import mcap_file, scan_mcap
 
 from harness.processes import WaitTimeoutError, installed_executable, wait_until
+from harness.runner import recorder_node
 from harness.system import sleep_sim
 from saip_msgs.msg import LinkStatus
 
@@ -245,7 +246,7 @@ def test_a_sigkilled_recorder_leaves_every_flushed_message_readable(tmp_path: Pa
     with running_system(tmp_path) as system:
         recorder = system.procs.start("recorder", [installed_executable("saip_tools", "record"),
                                                    "-o", str(bag), "/joint_states"])
-        recorder.wait_for_output("Subscribed to topic '/joint_states'", timeout_s=60.0)
+        system.client.wait_for_subscription("/joint_states", recorder_node(recorder), 60.0)
         move_towards_target(system, 1.0)
         system.client.sim("pause", True)
         settled(system.joints)

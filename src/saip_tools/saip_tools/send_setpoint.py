@@ -58,12 +58,15 @@ class Sender:
         self.node = Node("send_setpoint")
         self._states: deque[SaipState] = deque(maxlen=1)  # the newest ~/state
         self._refusals: list[str] = []
-        self.node.create_subscription(SaipState, f"{self.controller}/state",
-                                      self._states.append, qos_profile_sensor_data)
+        self.node.create_subscription(SaipState, f"{self.controller}/state", self._on_state,
+                                      qos_profile_sensor_data)
         name = self.controller.rsplit("/", 1)[-1]
         self.node.create_subscription(  # volatile: only what is logged from now on
             Log, "/rosout", lambda log: self._on_log(name, log),
             QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+
+    def _on_state(self, state: SaipState) -> None:  # rclpy cannot inspect deque.append
+        self._states.append(state)
 
     def _on_log(self, name: str, log: Log) -> None:
         if log.name == name and log.msg.startswith("refused (setpoint"):
