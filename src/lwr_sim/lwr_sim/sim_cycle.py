@@ -35,20 +35,17 @@ class SimCycle:
         self.cycle = 0  # of the state to send next (or just sent)
         self.sample = JointSample(q=start.q, qd=start.qd, tau_msr=start.tau_msr)
         self.cycle_ns = round(params.cycle_time * NS_PER_S)
-
-    def stamp(self) -> tuple[int, int]:
-        """The stamp of this cycle's state."""
-        return stamp_of(self.cycle, self.cycle_ns)
+        self.stamp = stamp_of(0, self.cycle_ns)  # of this cycle's state, once a cycle
 
     def close(self, now: float) -> CycleDecision:
         """End the cycle at ``now`` [s, the link's clock] and advance the world one cycle."""
         decision = self.link.tick(now, self.sample.q, self.sample.qd)
         self.sample = self.world.advance(decision.tau, braking=decision.braking)
         self.cycle += 1
+        self.stamp = stamp_of(self.cycle, self.cycle_ns)
         return decision
 
     def state_sent(self, now: float) -> tuple[int, int]:
         """Register this cycle's state, sent at ``now`` [s]; its stamp."""
-        stamp = self.stamp()
-        self.link.state_sent(stamp, now)
-        return stamp
+        self.link.state_sent(self.stamp, now)
+        return self.stamp

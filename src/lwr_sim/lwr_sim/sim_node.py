@@ -123,7 +123,6 @@ class LwrSimNode(Node):
         # commands are decoded from their bytes (`saip_common.cdr`, docs/performance.md).
         self._state_encoder = JointStateEncoder(self._names, BASE_FRAME)
         self._command_decoder = TorqueCommandDecoder(self._names)
-        self._stamp = self._sim.stamp()
         self.get_logger().info(
             f"{len(self._names)} joints, {p.clock_mode} clock, cycle {p.cycle_time * 1e3:g} ms, "
             f"gravity {'by the robot' if p.gravity_by_robot else 'not compensated'}, "
@@ -266,7 +265,7 @@ class LwrSimNode(Node):
 
     def _publish_state(self) -> None:
         r = self._sim.sample
-        self._stamp = stamp = self._sim.stamp()
+        stamp = self._sim.stamp
         with self._lock:
             if self._krc is not None:
                 self._krc.prepare(stamp, self._sim.cycle * self._params.current.cycle_time, r,
@@ -284,7 +283,8 @@ class LwrSimNode(Node):
         """This cycle's other topics, once its command is in (or missed), each at its own
         decimation; the contact topics carry their window's peak cycle (`PeakWindow`)."""
         cycle = self._sim.cycle
-        stamp = Time(sec=self._stamp[0], nanosec=self._stamp[1])
+        sec, nanosec = self._sim.stamp
+        stamp = Time(sec=sec, nanosec=nanosec)
         p = self._params.current
         if _due(cycle, p.clock_decimation, 1):
             self._pub_clock.publish(Clock(clock=stamp))
