@@ -36,8 +36,10 @@ PUB_RATE_HZ = 20
 
 
 def ros2(*args: str) -> subprocess.CompletedProcess[str]:
-    """Run the stand-in to completion in the isolated environment."""
-    return run_command([*PYTHON_M, 'harness.ros2', *args])
+    """Run the stand-in to completion in the isolated environment. A fresh process imports
+    rclpy and discovers the graph: on a loaded machine that took over 30 s once (clean-clone
+    CI), so each call may take 90 s; what is asserted is its output, not its speed."""
+    return run_command([*PYTHON_M, 'harness.ros2', *args], timeout_s=90.0)
 
 
 def ros2_argv(*args: str) -> list[str]:

@@ -73,10 +73,17 @@ def test_send_joints_sends_a_trajectory_that_moves_the_target(system: System) ->
     code, out, err = ros2_run("send_joints", *(str(v) for v in START), "--time", "0.5")
     assert code == 0, err
     assert out.startswith(f"joint target taken: {START} rad in 0.5 s"), out
-    sleep_sim(system.states, 1.0)  # the trajectory has ended: its last point is the target
-    H = RobotModel(urdf_path()).compute(np.array(START), np.zeros(len(START))).H_t0
-    shown = system.states.snapshot()[-1].target_pose
-    assert (*xyz(shown), *quat(shown)) == pytest.approx(pose_values(H), abs=1e-6)
+    # Once the trajectory has ended, its last point is the target (the test's own ~/state
+    # may trail the tool's view by more than the 0.5 s trajectory: a loaded CI run).
+    goal = pose_values(RobotModel(urdf_path()).compute(np.array(START), np.zeros(len(START))).H_t0)
+
+    def at_goal() -> bool:
+        shown = system.states.snapshot()[-1].target_pose
+        return (*xyz(shown), *quat(shown)) == pytest.approx(goal, abs=1e-6)
+
+    wait_until(at_goal, "~/state showing the joint goal's pose as the target", 60.0)
+    sleep_sim(system.states, 0.5)
+    assert at_goal()  # and it stays there
 
 
 def setpoints_received(system: System) -> int:
