@@ -171,7 +171,10 @@ def test_a_lossy_link_shows_in_its_quality_and_brakes_the_arm_when_unacceptable(
 
 def test_a_setpoint_flood_at_10_khz_does_not_disturb_the_loop(tmp_path: Path) -> None:
     count = 10_000
-    with running_system(tmp_path) as system:
+    # Lockstep: a state is missed only if its answer takes longer than lockstep_timeout. On a
+    # loaded 2-core machine the flood's own CPU delayed two answers past the default 1 s
+    # (clean-clone CI); with 5 s, "no miss" still means that every state was answered.
+    with running_system(tmp_path, sim=["lockstep_timeout:=5.0"]) as system:
         wait_for_command_mode(system)
         start_pose = system.states.snapshot()[-1].tool_pose
         last = (xyz(start_pose)[0], xyz(start_pose)[1] + 0.02, xyz(start_pose)[2])
