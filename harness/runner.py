@@ -62,7 +62,7 @@ from harness.processes import (
     wait_until,
 )
 from harness.scenario import Event, Reference, Scenario
-from harness.system import Collector, HarnessCallError, SystemClient
+from harness.system import Collector, HarnessCallError, Newest, SystemClient
 from lwr_description import JOINT_NAMES
 from saip_msgs.msg import LinkStatus, SaipState
 
@@ -248,10 +248,10 @@ def _run_once(scenario: Scenario, out_dir: Path, clock_mode: str, install: Path 
         # misses, or answers after lockstep_timeout, would make the run depend on start-up.
         client.wait_for_subscription("/joint_states", "saip_controller", 60.0)
         status = client.collect(LinkStatus, "/lwr_sim/link_status")
-        tool = client.collect(PoseStamped, "/lwr_sim/tool_pose")
-        if clock_mode == "lockstep":  # every cycle, to stop at exact ones
-            clock = client.collect(JointState, "/joint_states")
-            states: Collector | None = client.collect(SaipState, f"{CONTROLLER}/state")
+        tool = client.newest(PoseStamped, "/lwr_sim/tool_pose")
+        if clock_mode == "lockstep":  # every cycle, to stop at exact ones: the newest only
+            clock: Collector | Newest = client.newest(JointState, "/joint_states")
+            states: Newest | None = client.newest(SaipState, f"{CONTROLLER}/state")
         else:  # no reader of the 1 kHz topics beside the recorder: each one costs the loop
             clock, states = status, None
         driver = _Driver(client, control, clock, states, tool, clock_mode == "lockstep")
@@ -320,7 +320,7 @@ class RunDisturbedError(RuntimeError):
     did, under load), or the bag misses a state."""
 
 
-def _check_first_answer(states: Collector | None) -> None:
+def _check_first_answer(states: Newest | None) -> None:
     """After the first step: the controller answered state 1, as in every other run. Its
     ~/state may also be late for this collector; then the run counts as disturbed too."""
     assert states is not None
@@ -396,8 +396,8 @@ class _SimControl:
 class _Driver:
     """Applies a scenario's events and references as simulated time passes."""
 
-    def __init__(self, client: SystemClient, control: _SimControl, clock: Collector,
-                 states: Collector | None, tool: Collector, lockstep: bool) -> None:
+    def __init__(self, client: SystemClient, control: _SimControl, clock: Collector | Newest,
+                 states: Newest | None, tool: Newest, lockstep: bool) -> None:
         self.client = client
         self.clock = clock  # stamped messages of the simulator: simulated time
         self.states = states
@@ -462,10 +462,10 @@ class _Driver:
             raise RuntimeError(f"missed the event at {target_ns / NS:g} s (now "
                                f"{self.now_ns() / NS:g} s)")
         # Wait for the controller's ~/state of this cycle: then the event cannot reach it a
-        # cycle early, and a pose event keeps this cycle's orientation. The harness' collector
-        # can miss one sample under load; then the newest state received stands in.
+        # cycle early, and a pose event keeps this cycle's orientation. If it does not come
+        # (under load), the newest state received stands in.
         try:
-            wait_until(lambda: any(stamp_ns(m) >= target_ns for m in states.snapshot()[-20:]),
+            wait_until(lambda: any(stamp_ns(m) >= target_ns for m in states.snapshot()),
                        "the controller's state", ANSWER_WAIT_S, POLL_S)
         except WaitTimeoutError:
             print(f"runner: no ~/state of the cycle before the event at {target_ns / NS:g} s "
@@ -538,15 +538,15 @@ def reference_trajectory(ref: Reference) -> JointTrajectory:
     return msg
 
 
-def _current_quat(states: Collector | None,
-                  tool: Collector) -> tuple[float, float, float, float]:
+def _current_quat(states: Newest | None,
+                  tool: Newest) -> tuple[float, float, float, float]:
     """The tool's orientation now: a pose event without one keeps it. From the controller's
     ~/state (lockstep), or from the simulator's tool pose."""
-    recent = states.snapshot()[-20:] if states is not None else []
+    recent = states.snapshot() if states is not None else []
     if recent:
         o = max(recent, key=stamp_ns).tool_pose.orientation
     else:
-        poses = tool.snapshot()[-20:]
+        poses = tool.snapshot()
         if not poses:
             raise HarnessCallError("no tool pose received: cannot keep the tool's orientation")
         o = max(poses, key=stamp_ns).pose.orientation

@@ -24,11 +24,13 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 from std_srvs.srv import SetBool, Trigger
 
 from harness.processes import DEFAULT_TIMEOUT_S, WaitTimeoutError, wait_until
+from saip_common.hot_loop import NotExecuted
 from saip_msgs.srv import ApplyPush, SetPhantomPose
 
 BASE_FRAME = "lwr_base_link"
@@ -60,6 +62,50 @@ class Collector:
     def __len__(self) -> int:
         with self._lock:
             return len(self.messages)
+
+
+class Newest:
+    """The newest message of a topic, taken when asked, never handed to an executor callback.
+
+    Why: a lockstep run publishes its per-cycle topics at about 1 kHz, and a `Collector`'s
+    executor callback per message cost the runner's process about a fifth of a CPU, beside a
+    loop that has two. Offers a `Collector`'s reading side: ``len`` counts the messages taken
+    (a burst between two reads counts once), ``snapshot`` holds the newest one.
+    """
+
+    def __init__(self, node: Node, msg_type: type, topic: str) -> None:
+        self._msg_type = msg_type
+        self._sub = node.create_subscription(msg_type, topic, _unused,
+                                             QoSProfile(depth=1,
+                                                        reliability=ReliabilityPolicy.RELIABLE),
+                                             callback_group=NotExecuted(), raw=True)
+        self._raw: bytes | None = None
+        self._msg: Any = None
+        self._taken = 0
+        self._lock = threading.Lock()
+
+    def _take(self) -> None:
+        with self._lock:
+            while (taken := self._sub.handle.take_message(self._msg_type, True)) is not None:
+                self._raw, self._msg = taken[0], None
+                self._taken += 1
+
+    def snapshot(self) -> list[Any]:
+        """The newest message, deserialized ([] before the first)."""
+        self._take()
+        with self._lock:
+            if self._raw is not None and self._msg is None:
+                self._msg = deserialize_message(self._raw, self._msg_type)
+            return [] if self._msg is None else [self._msg]
+
+    def __len__(self) -> int:
+        self._take()
+        with self._lock:
+            return self._taken
+
+
+def _unused(_msg: object) -> None:
+    """The callback rclpy requires of `Newest`'s subscription; its group is never executed."""
 
 
 class SystemClient:
@@ -107,6 +153,10 @@ class SystemClient:
         collector = Collector()
         self.node.create_subscription(msg_type, topic, collector.add, qos)
         return collector
+
+    def newest(self, msg_type: type, topic: str) -> Newest:
+        """Start keeping the newest message of a topic (`Newest`)."""
+        return Newest(self.node, msg_type, topic)
 
     def publish(self, msg_type: type, topic: str, msg: Any, delivered: bool = False) -> None:
         """Publish one message (reliable, depth 10, like ``ros2 topic pub --once``); with
