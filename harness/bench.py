@@ -125,7 +125,7 @@ class ProcStats:
                 except OSError:
                     continue
                 cpu, rss = cpu + c, rss + r
-            if cpu:
+            if cpu and rss:  # an exiting process has released its memory: no sample
                 self.samples[name].append((now, cpu, rss))
 
     def summary(self, name: str, cycle_rate_hz: float) -> dict[str, float]:
