@@ -67,10 +67,11 @@ class Collector:
 class Newest:
     """The newest message of a topic, taken when asked, never handed to an executor callback.
 
-    Why: a lockstep run publishes its per-cycle topics at about 1 kHz, and a `Collector`'s
-    executor callback per message cost the runner's process about a fifth of a CPU, beside a
-    loop that has two. Offers a `Collector`'s reading side: ``len`` counts the messages taken
-    (a burst between two reads counts once), ``snapshot`` holds the newest one.
+    Why: a lockstep run publishes its per-cycle topics at several hundred Hz, and with a
+    `Collector`'s executor callback per message the runner's executor thread took 230-300 µs
+    of CPU per millisecond, beside a loop that has two CPUs (docs/performance.md). Offers a
+    `Collector`'s reading side: ``len`` counts the messages taken (a burst between two reads
+    counts once), ``snapshot`` holds the newest one.
     """
 
     def __init__(self, node: Node, msg_type: type, topic: str) -> None:
