@@ -65,6 +65,7 @@ from harness.scenario import Event, Reference, Scenario
 from harness.system import Collector, HarnessCallError, Newest, SystemClient
 from lwr_description import JOINT_NAMES
 from saip_msgs.msg import LinkStatus, SaipState
+from saip_tools.record import node_name as record_node_name
 
 CONTROLLER = "/saip_controller"
 PERIOD_S = 0.001
@@ -333,8 +334,8 @@ def _check_first_answer(states: Newest | None) -> None:
 
 
 def recorder_node(recorder: RosProcess) -> str:
-    """The node name of a started ``saip_tools record`` (its process id in it)."""
-    return f"saip_record_{recorder.pid}"
+    """The node name of a started ``saip_tools record``."""
+    return record_node_name(recorder.pid)
 
 
 def _stop_recording(recorder: RosProcess, control: _SimControl | None, bag: Path,

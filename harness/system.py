@@ -30,11 +30,12 @@ from rclpy.task import Future
 from std_srvs.srv import SetBool, Trigger
 
 from harness.processes import DEFAULT_TIMEOUT_S, WaitTimeoutError, wait_until
-from saip_common.hot_loop import NotExecuted
+from saip_common.hot_loop import HotSubscription
 from saip_msgs.srv import ApplyPush, SetPhantomPose
 
 BASE_FRAME = "lwr_base_link"
 COLLECT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+NEWEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)  # `Newest`: no backlog
 # Service answers are polled this often: a stepped lockstep run makes one call per cycle.
 SERVICE_POLL_S = 0.001
 
@@ -76,10 +77,7 @@ class Newest:
 
     def __init__(self, node: Node, msg_type: type, topic: str) -> None:
         self._msg_type = msg_type
-        self._sub = node.create_subscription(msg_type, topic, _unused,
-                                             QoSProfile(depth=1,
-                                                        reliability=ReliabilityPolicy.RELIABLE),
-                                             callback_group=NotExecuted(), raw=True)
+        self._sub = HotSubscription(node, msg_type, topic, NEWEST_QOS, raw=True)
         self._raw: bytes | None = None
         self._msg: Any = None
         self._taken = 0
@@ -87,8 +85,8 @@ class Newest:
 
     def _take(self) -> None:
         with self._lock:
-            while (taken := self._sub.handle.take_message(self._msg_type, True)) is not None:
-                self._raw, self._msg = taken[0], None
+            while (raw := self._sub.take(0.0)) is not None:
+                self._raw, self._msg = raw, None
                 self._taken += 1
 
     def snapshot(self) -> list[Any]:
@@ -104,9 +102,9 @@ class Newest:
         with self._lock:
             return self._taken
 
-
-def _unused(_msg: object) -> None:
-    """The callback rclpy requires of `Newest`'s subscription; its group is never executed."""
+    def destroy(self) -> None:
+        """Release the subscription's wait set (the node destroys the subscription)."""
+        self._sub.destroy()
 
 
 class SystemClient:
@@ -126,6 +124,7 @@ class SystemClient:
         self._publishers: dict[str, Any] = {}
         self._param_clients: dict[str, AsyncParameterClient] = {}
         self._clients: dict[tuple[type, str], Client] = {}
+        self._newest: list[Newest] = []
 
     def _spin(self) -> None:
         while not self._stop.is_set():
@@ -144,6 +143,8 @@ class SystemClient:
         # node must not be destroyed under it.
         self._thread.join(timeout=60.0)
         self._executor.shutdown()
+        for newest in self._newest:
+            newest.destroy()
         self.node.destroy_node()
         self._context.try_shutdown()
 
@@ -157,7 +158,9 @@ class SystemClient:
 
     def newest(self, msg_type: type, topic: str) -> Newest:
         """Start keeping the newest message of a topic (`Newest`)."""
-        return Newest(self.node, msg_type, topic)
+        newest = Newest(self.node, msg_type, topic)
+        self._newest.append(newest)
+        return newest
 
     def publish(self, msg_type: type, topic: str, msg: Any, delivered: bool = False) -> None:
         """Publish one message (reliable, depth 10, like ``ros2 topic pub --once``); with

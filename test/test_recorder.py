@@ -49,6 +49,7 @@ from saip_tools.record import (
     adapted_qos,
     ament_prefixes,
     ensure_registered,
+    node_name,
 )
 
 if TYPE_CHECKING:
@@ -281,7 +282,7 @@ def record_full_run(tmp_path: Path, recorder_first: bool, storage: str = 'mcap')
     with ProcessGroup(tmp_path) as procs, GraphProbe() as graph:
         if recorder_first:
             recorder = start_recorder(procs, bag, *TOPICS, storage=storage)
-            graph.wait_for_node(f'saip_record_{recorder.pid}')
+            graph.wait_for_node(node_name(recorder.pid))
             publisher = start_publisher(procs, 'publish', str(COUNT), str(RATE_HZ))
         else:
             publisher = start_publisher(procs, 'publish', str(COUNT), str(RATE_HZ))
@@ -525,7 +526,7 @@ def test_record_timestamps_are_on_the_sim_clock_with_use_sim_time(
         # /clock recorded too: the publisher waits for a reader of it either way
         recorder = start_recorder(procs, bag, '/tick', '/clock',
                                   options=('--use-sim-time',) if use_sim_time else ())
-        graph.wait_for_node(f'saip_record_{recorder.pid}')
+        graph.wait_for_node(node_name(recorder.pid))
         publisher = start_publisher(procs, 'clock', str(ticks), '0.05')
         publisher.wait_for_output('published', timeout_s=60)
         wait_until_recorded(bag, {'/tick': ticks + 1})

@@ -21,7 +21,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from rosproc import PYTHON_M, REPO_ROOT, GraphProbe, ProcessGroup, run_command
 
-from saip_tools.record import BAG_VERSION
+from saip_tools.record import BAG_VERSION, node_name
 
 if TYPE_CHECKING:
     import subprocess
@@ -167,7 +167,7 @@ def test_bag_record_through_the_wrapper_finalises_on_signal(
             '/chatter']
     with ProcessGroup(tmp_path) as procs, GraphProbe() as graph:
         recorder = procs.start('recorder', argv, env=env)
-        graph.wait_for_node(f'saip_record_{recorder.pid}')
+        graph.wait_for_node(node_name(recorder.pid))
         recorder.send(stop)
         assert recorder.wait() == 0, recorder.output()
     assert (tmp_path / 'bag' / 'metadata.yaml').exists()

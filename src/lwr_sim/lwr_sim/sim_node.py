@@ -12,8 +12,9 @@ drifts):
    topic every cycle, they were a large part of it: docs/performance.md);
 2. the cycle thread takes commands itself (`HotSubscription`) until the answer is in, or
    until the cycle's deadline at the latest; then ``/clock`` goes out (every
-   ``clock_decimation`` cycles): a controller with ``use_sim_time`` reads it, and its
-   executor's callback then never competes with its cycle for the GIL;
+   ``clock_decimation`` cycles), where it always went: a controller with ``use_sim_time``
+   reads it, and its executor's callback then runs after the controller has answered, not
+   as the state arrives (the reason; this placement was not measured apart);
 3. ``FriLink.tick`` closes the cycle: the answer counts if it came in time, otherwise the
    previous command is held (or the arm brakes);
 4. ``World.advance`` steps the physics one cycle with that torque, so the next state is

@@ -134,6 +134,12 @@ CLOCK_TOPIC = '/clock'
 CLOCK_QOS = QoSProfile(depth=SUBSCRIPTION_DEPTH, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
+def node_name(pid: int) -> str:
+    """The recorder's node name: its process id in it, so that a test or a runner can wait
+    for one given recorder in the graph."""
+    return f'saip_record_{pid}'
+
+
 class RecorderError(Exception):
     """The recorder cannot do what was asked."""
 
@@ -396,7 +402,7 @@ class Recorder(Node):
     """
 
     def __init__(self, writer: Writer, options: RecordOptions) -> None:
-        super().__init__(f'saip_record_{os.getpid()}')
+        super().__init__(node_name(os.getpid()))
         self._writer = writer
         self._options = options
         self._typestore = get_typestore(Stores.ROS2_JAZZY)
