@@ -165,14 +165,22 @@ class SystemClient:
     def publish(self, msg_type: type, topic: str, msg: Any, delivered: bool = False) -> None:
         """Publish one message (reliable, depth 10, like ``ros2 topic pub --once``); with
         ``delivered``, return once every subscriber acknowledged it (under load a message can
-        take longer than any fixed wait)."""
+        take longer than any fixed wait).
+
+        A new publisher's first message is always waited for: discovery is asymmetric, so the
+        writer can see the reader before the reader has matched the writer, and a sample sent
+        then is dropped and only repaired at the writer's next heartbeat, seconds later (the
+        likely cause of a clean-clone CI failure in which a test's first pose setpoint never
+        moved the arm within its 2 simulated seconds; the logs cannot tell)."""
         pub = self._publishers.get(topic)
+        first = pub is None
         if pub is None:
             pub = self.node.create_publisher(msg_type, topic, 10)
             self._publishers[topic] = pub
             wait_until(lambda: pub.get_subscription_count() > 0, f"a subscriber on {topic}")
         pub.publish(msg)
-        if delivered and not pub.wait_for_all_acked(RclpyDuration(seconds=DEFAULT_TIMEOUT_S)):
+        if ((delivered or first)
+                and not pub.wait_for_all_acked(RclpyDuration(seconds=DEFAULT_TIMEOUT_S))):
             raise HarnessCallError(f"{topic}: not acknowledged within {DEFAULT_TIMEOUT_S} s")
 
     def send_pose(
