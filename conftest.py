@@ -21,7 +21,11 @@ if ROOT not in sys.path:
 
 from rosproc import isolate_this_process  # noqa: E402 (needs the path above)
 
+from harness.processes import clean_stale_shared_memory  # noqa: E402
+
 
 def pytest_configure() -> None:
-    """Isolate this test process's ROS graph (test/rosproc.py)."""
+    """Isolate this test process's ROS graph (test/rosproc.py); remove what killed Fast DDS
+    processes of earlier runs left in shared memory (a leftover port keeps its capacity)."""
     isolate_this_process()
+    clean_stale_shared_memory()

@@ -19,6 +19,9 @@ fi
 export VIRTUAL_ENV="$_saip_venv"
 # DDS discovery stays on this host unless the caller opened it (README "Running the nodes").
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+# The workspace's Fast DDS profile (config/fastdds.xml: a shared-memory transport sized for a
+# stalled reader) unless the caller named one.
+export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$SAIP_ROOT/config/fastdds.xml}"
 export PATH="$_saip_venv/bin:$PATH"
 if [ "${ROS_DISTRO:-}" != "jazzy" ]; then
     # The venv is the ROS prefix (like /opt/ros/jazzy) and Fast DDS its middleware.

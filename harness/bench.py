@@ -58,6 +58,7 @@ from harness.processes import (
     SIM_CPU,
     ProcessGroup,
     RosProcess,
+    clean_stale_shared_memory,
     installed_executable,
     rt_permitted,
     rt_prefix,
@@ -485,6 +486,7 @@ def main() -> None:
     rt = not args.no_rt and rt_permitted()
     if not args.no_rt and not rt:
         print("bench: SCHED_FIFO not permitted here; default scheduling")
+    clean_stale_shared_memory()
     runs = {link: run_system(out if i == 0 else out / link, args.duration, rt,
                              args.record_all, tuple(args.loop_cpus),
                              None if args.recorder_cpu < 0 else args.recorder_cpu,

@@ -63,6 +63,18 @@ def keep_discovery_local() -> None:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 
+def clean_stale_shared_memory() -> None:
+    """Remove the shared-memory ports and segments that killed Fast DDS processes left
+    (``fastdds shm clean``: only files no live process holds).
+
+    Why: a new participant reuses a leftover port of its number as it is, with the capacity
+    of the process that created it, not config/fastdds.xml's; a 512-message port from a
+    killed run then overflows again (docs/performance.md, "The recorder's transport")."""
+    fastdds = shutil.which("fastdds")
+    if fastdds is not None:
+        subprocess.run([fastdds, "shm", "clean"], capture_output=True, check=False, timeout=60)
+
+
 def installed_executable(package: str, name: str | None = None, install: Path = INSTALL) -> str:
     """The file ``ros2 run PACKAGE NAME`` starts from this workspace's install/ (NAME:
     PACKAGE by default), so that the harness and the tests run what colcon built here."""

@@ -55,6 +55,7 @@ from harness.processes import (
     ProcessGroup,
     RosProcess,
     WaitTimeoutError,
+    clean_stale_shared_memory,
     installed_executable,
     keep_discovery_local,
     rt_permitted,
@@ -207,6 +208,7 @@ def run_scenario(
     run whose start or record was disturbed (`RunDisturbedError`) is run again, from fresh
     processes."""
     keep_discovery_local()
+    clean_stale_shared_memory()
     for attempt in range(1, RUN_ATTEMPTS + 1):
         try:
             return _run_once(scenario, out_dir, clock_mode, install, on_progress,

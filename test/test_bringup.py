@@ -5,6 +5,7 @@ importable) and the README's commands without launch_ros are the generated ones.
 from __future__ import annotations
 
 import importlib.util
+import os
 from pathlib import Path
 
 import pytest
@@ -13,7 +14,13 @@ from ament_index_python.packages import get_package_share_directory
 
 from harness.runner import node_args
 from harness.scenario import DEFAULT_TOPICS, load_scenario
-from saip_bringup.demo_set import DemoSetError, commands, demo_set
+from saip_bringup.demo_set import (
+    PROFILES_VARIABLE,
+    DemoSetError,
+    commands,
+    demo_set,
+    fastdds_profile,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = [ROOT / "config" / "demo.yaml",
@@ -61,9 +68,15 @@ def test_the_readme_gives_the_generated_commands_without_launch_ros() -> None:
         assert line in readme, line
 
 
+def test_the_fastdds_profile_is_the_callers_or_the_workspaces() -> None:
+    assert fastdds_profile({}, ROOT) == str(ROOT / "config" / "fastdds.xml")
+    assert fastdds_profile({PROFILES_VARIABLE: "/etc/mine.xml"}, ROOT) == "/etc/mine.xml"
+    assert (ROOT / "config" / "fastdds.xml").is_file()
+
+
 def test_the_installed_config_is_the_repositorys() -> None:
     share = Path(get_package_share_directory("saip_bringup"))
-    for source in (ROOT / "config").rglob("*.yaml"):
+    for source in [*(ROOT / "config").rglob("*.yaml"), ROOT / "config" / "fastdds.xml"]:
         installed = share / source.relative_to(ROOT)
         assert installed.read_bytes() == source.read_bytes(), f"{installed}: make setup"
 
@@ -77,6 +90,7 @@ def test_each_launch_description_loads_and_starts_the_demo_set(name: str, tmp_pa
         ExecuteProcess,
         IncludeLaunchDescription,
         OpaqueFunction,
+        SetEnvironmentVariable,
     )
     from launch.launch_description_sources import (  # noqa: PLC0415
         get_launch_description_from_python_launch_file,
@@ -102,6 +116,9 @@ def test_each_launch_description_loads_and_starts_the_demo_set(name: str, tmp_pa
     description = get_launch_description_from_python_launch_file(str(share / "launch" / name))
     arguments = {a.name: a for a in description.entities if isinstance(a, DeclareLaunchArgument)}
     assert Path(arguments["scenario"].default_value[0].text) == share / "config" / "demo.yaml"
+    (profile,) = [a for a in description.entities if isinstance(a, SetEnvironmentVariable)]
+    assert [s.text for s in profile.name] == [PROFILES_VARIABLE]
+    assert [s.text for s in profile.value] == [fastdds_profile(os.environ, share)]
     actions = started(description)
     assert [(n.node_package, n.node_executable) for n in actions if isinstance(n, Node)] == [
         ("lwr_sim", "lwr_sim"), ("saip_controller", "saip_controller")]

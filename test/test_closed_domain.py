@@ -22,6 +22,7 @@ import pytest
 from rosproc import PYTHON_M, REPO_ROOT, GraphProbe, ProcessGroup, domain_id, wait_until
 
 from harness.processes import keep_discovery_local
+from saip_bringup.demo_set import PROFILES_VARIABLE
 
 POLICY = REPO_ROOT / 'config' / 'sros2' / 'policy.xml'
 RULES = {'ALLOW', 'DENY'}
@@ -36,21 +37,28 @@ SETPOINTS = ('/saip_controller/target_pose', '/saip_controller/target_joints')
 # --- discovery on this host --------------------------------------------------------------
 
 
-def sourced_range(preset: str | None) -> str:
-    """ROS_AUTOMATIC_DISCOVERY_RANGE after `source env.sh` in a shell that had preset."""
-    env = {k: v for k, v in os.environ.items() if k != 'ROS_AUTOMATIC_DISCOVERY_RANGE'}
+def sourced(variable: str, preset: str | None) -> str:
+    """variable after `source env.sh` in a shell that had it preset (None: unset)."""
+    env = {k: v for k, v in os.environ.items() if k != variable}
     env['VENV'] = os.environ.get('VIRTUAL_ENV', str(REPO_ROOT / '.venv'))
     if preset is not None:
-        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = preset
+        env[variable] = preset
     result = subprocess.run(
-        ['bash', '-c', 'source env.sh >/dev/null && printf %s "$ROS_AUTOMATIC_DISCOVERY_RANGE"'],
+        ['bash', '-c', f'source env.sh >/dev/null && printf %s "${variable}"'],
         cwd=REPO_ROOT, env=env, capture_output=True, text=True, check=True, timeout=60)
     return result.stdout
 
 
 def test_env_sh_keeps_discovery_local_unless_opened_deliberately() -> None:
-    assert sourced_range(None) == 'LOCALHOST'
-    assert sourced_range('SUBNET') == 'SUBNET'
+    assert sourced('ROS_AUTOMATIC_DISCOVERY_RANGE', None) == 'LOCALHOST'
+    assert sourced('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET') == 'SUBNET'
+
+
+def test_env_sh_names_the_workspaces_fastdds_profile_unless_one_is_set() -> None:
+    """config/fastdds.xml (a shared-memory port sized for a stalled reader; test_recorder's
+    stall test fails without it) for every process started from that shell."""
+    assert sourced(PROFILES_VARIABLE, None) == str(REPO_ROOT / 'config' / 'fastdds.xml')
+    assert sourced(PROFILES_VARIABLE, '/etc/mine.xml') == '/etc/mine.xml'
 
 
 def test_the_runner_keeps_discovery_local_unless_opened(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -188,6 +188,32 @@ def clock_main(ticks: int, gap_s: float) -> None:
     rclpy.try_shutdown()
 
 
+def stamped_main(count: int, period_s: float) -> None:
+    """A simulated 1 kHz cycle: for k = 1..count, /clock at k ms (best effort, as lwr_sim's)
+    and a reliable JointState stamped k ms, one cycle every period_s of wall time."""
+    rclpy.init()
+    node = rclpy.create_node(PUBLISHER_NODE)
+    clock = node.create_publisher(
+        Clock, '/clock', QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+    joints = node.create_publisher(JointState, '/joint_states', QoSProfile(depth=10))
+    while min(clock.get_subscription_count(), joints.get_subscription_count()) < 1:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    msg = JointState(name=[f'lwr_joint_{i}' for i in range(1, 8)], position=[0.1] * 7,
+                     velocity=[0.0] * 7, effort=[0.0] * 7)
+    slot = time.monotonic()
+    for k in range(1, count + 1):
+        stamp = Time(sec=k // 1000, nanosec=k % 1000 * 1_000_000)
+        clock.publish(Clock(clock=stamp))
+        msg.header.stamp = stamp
+        joints.publish(msg)
+        slot += period_s
+        time.sleep(max(0.0, slot - time.monotonic()))
+    joints.wait_for_all_acked(Duration(seconds=30))
+    print('published', flush=True)
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
 def stream_main(rate_hz: float, seconds: float) -> None:
     """Stream load: JointState (stamped when sent) and a SaipState-sized array, each at
     rate_hz, best effort."""
@@ -545,6 +571,53 @@ def test_record_timestamps_are_on_the_sim_clock_with_use_sim_time(
         assert all(started <= t <= ended for t in stamps.values())
 
 
+STALL_S = 0.3
+STAMPED_CYCLES = 2000
+
+
+def test_a_stalled_recorder_loses_no_sample_and_no_place_on_the_timeline(
+    tmp_path: Path,
+) -> None:
+    """A recorder that gets no CPU for STALL_S (SIGSTOP: what a loaded machine does to it) while
+    a 1 kHz cycle publishes /clock (best effort) and a stamped reliable topic: no /clock sample
+    is lost and every message is where its stamp says on the bag's timeline. With Fast DDS'
+    default shared-memory transport (a 512-message port, a 512 KiB segment) 600 messages
+    overflow it: ~45 of each topic are dropped, /clock's for good, and the reliable ones are
+    lost or repaired much later (seen: 1955 of 2000 recorded).
+    config/fastdds.xml, which env.sh sets, sizes the transport for such a stall."""
+    bag = tmp_path / 'bag'
+    with ProcessGroup(tmp_path) as procs, GraphProbe() as graph:
+        recorder = start_recorder(procs, bag, '/joint_states', '/clock',
+                                  options=('--use-sim-time',))
+        graph.wait_for_node(node_name(recorder.pid))
+        publisher = start_publisher(procs, 'stamped', str(STAMPED_CYCLES), '0.001')
+        wait_until_recorded(bag, {'/joint_states': 100})
+        recorder.send(signal.SIGSTOP)
+        time.sleep(STALL_S)
+        recorder.send(signal.SIGCONT)
+        publisher.wait_for_output('published', timeout_s=60)  # every sample acknowledged
+        recorder.send(signal.SIGINT)
+        assert recorder.wait() == 0, recorder.output()
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    cycles: dict[str, list[int]] = {'/clock': [], '/joint_states': []}
+    lags = []
+    with Reader(bag) as reader:
+        for conn, t, data in reader.messages():
+            msg = typestore.deserialize_cdr(data, conn.msgtype)
+            stamp = msg.clock if conn.topic == '/clock' else msg.header.stamp
+            stamp_ns = stamp.sec * 10**9 + stamp.nanosec
+            cycles[conn.topic].append(stamp_ns // 1_000_000)
+            if conn.topic == '/joint_states':
+                lags.append(t - stamp_ns)
+    for topic, recorded in cycles.items():
+        # from the first one recorded (discovery may lose the very first) to the last: all
+        assert recorded == list(range(recorded[0], STAMPED_CYCLES + 1)), (
+            f'{topic}: {STAMPED_CYCLES + 1 - recorded[0] - len(recorded)} missing')
+        assert recorded[0] < 50, topic
+    # a state is recorded at the /clock received before it: its own, or one cycle earlier
+    assert max(lags) <= 1_000_000, f'{sum(lag > 1_000_000 for lag in lags)} late, max {max(lags)}'
+
+
 @pytest.fixture
 def bench_env() -> Iterator[None]:
     """Only with HARNESS_BENCH=1: the benchmark takes ~15 s and prints figures."""
@@ -580,9 +653,9 @@ def test_bench_recorder_keeps_up_with_two_1khz_streams(tmp_path: Path) -> None:
 
 def main() -> None:
     """`python test_recorder.py publish COUNT RATE_HZ | stream RATE_HZ SECONDS | saip COUNT 0 |
-    clock TICKS GAP_S`."""
+    clock TICKS GAP_S | stamped COUNT PERIOD_S`."""
     parser = argparse.ArgumentParser()
-    parser.add_argument('mode', choices=['publish', 'stream', 'saip', 'clock'])
+    parser.add_argument('mode', choices=['publish', 'stream', 'saip', 'clock', 'stamped'])
     parser.add_argument('a', type=float)
     parser.add_argument('b', type=float)
     args = parser.parse_args()
@@ -592,6 +665,8 @@ def main() -> None:
         saip_main(int(args.a))
     elif args.mode == 'clock':
         clock_main(int(args.a), args.b)
+    elif args.mode == 'stamped':
+        stamped_main(int(args.a), args.b)
     else:
         stream_main(args.a, args.b)
 

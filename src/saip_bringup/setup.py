@@ -1,4 +1,5 @@
-"""ament_python package: launch files for a system ROS and the parameter files they use.
+"""ament_python package: launch files for a system ROS, the parameter files they use and the
+Fast DDS profile (config/fastdds.xml).
 
 ``config`` is a link to the repository's ``config/`` (one copy of every parameter file, the
 tools in the source tree read it there); the files are installed to share/saip_bringup/config.
@@ -24,7 +25,7 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/launch", _files("launch/*.launch.py")),
-        (f"share/{PACKAGE}/config", _files("config/*.yaml")),
+        (f"share/{PACKAGE}/config", _files("config/*.yaml") + _files("config/*.xml")),
         (f"share/{PACKAGE}/config/experiments", _files("config/experiments/*.yaml")),
     ],
     install_requires=["setuptools"],

@@ -6,11 +6,15 @@ data to and from messages. One cycle, in the main thread (never an rclpy timer, 
 drifts):
 
 1. the state goes out on ``joint_states`` at the cycle's slot, stamped with the simulation
-   time, which the controller echoes in its ``torque_command``;
+   time, which the controller echoes in its ``torque_command``; the observers' topics follow
+   at once (link status, tool pose, contacts, each every ``*_decimation`` cycles), while the
+   controller computes, off the loop's critical chain (in lockstep, which publishes every
+   topic every cycle, they were a large part of it: docs/performance.md);
 2. the cycle thread takes commands itself (`HotSubscription`) until the answer is in, or
-   until the cycle's deadline at the latest; then it publishes the cycle's auxiliary topics
-   (``/clock``, link status, tool pose, contacts, each every ``*_decimation`` cycles), so they
-   never delay a command;
+   until the cycle's deadline at the latest; then ``/clock`` goes out (every
+   ``clock_decimation`` cycles), where it always went: a controller with ``use_sim_time``
+   reads it, and its executor's callback then runs after the controller has answered, not
+   as the state arrives (the reason; this placement was not measured apart);
 3. ``FriLink.tick`` closes the cycle: the answer counts if it came in time, otherwise the
    previous command is held (or the arm brakes);
 4. ``World.advance`` steps the physics one cycle with that torque, so the next state is
@@ -209,7 +213,7 @@ class LwrSimNode(Node):
 
     def _take_answer(self, until: float) -> None:
         """Take commands until the one answering the pending state is in, or until the
-        monotonic time ``until``; then publish the cycle's auxiliary topics."""
+        monotonic time ``until``; then publish ``/clock`` if due."""
         while True:
             msg = self._take(until - time.monotonic())
             if msg is not None:
@@ -217,7 +221,9 @@ class LwrSimNode(Node):
                     break
             elif time.monotonic() >= until or self._stop.is_set() or not self.context.ok():
                 break
-        self._publish_aux()
+        if _due(self._sim.cycle, self._params.current.clock_decimation, 1):
+            sec, nanosec = self._sim.stamp
+            self._pub_clock.publish(Clock(clock=Time(sec=sec, nanosec=nanosec)))
 
     def _take_repeats(self, until: float) -> None:
         """Until the slot (monotonic ``until``), take what else comes: repeated or late answers,
@@ -278,16 +284,15 @@ class LwrSimNode(Node):
         self._pub_state.publish(self._state_encoder.encode(*stamp, r.q, r.qd, r.tau_msr))
         if self._record_base is not None and not self.lockstep:
             self.record.state_sent(now)
+        self._publish_observers()
 
-    def _publish_aux(self) -> None:
-        """This cycle's other topics, once its command is in (or missed), each at its own
+    def _publish_observers(self) -> None:
+        """The observers' topics of this cycle, right after its state, each at its own
         decimation; the contact topics carry their window's peak cycle (`PeakWindow`)."""
         cycle = self._sim.cycle
         sec, nanosec = self._sim.stamp
         stamp = Time(sec=sec, nanosec=nanosec)
         p = self._params.current
-        if _due(cycle, p.clock_decimation, 1):
-            self._pub_clock.publish(Clock(clock=stamp))
         if _due(cycle, p.status_decimation, 0):
             self._pub_status.publish(self._status_msg(stamp))
         pose_due = _due(cycle, p.tool_pose_decimation, 2)

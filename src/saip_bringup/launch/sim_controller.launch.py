@@ -6,15 +6,16 @@
 (default: the installed config/demo.yaml); its events are not played (saip_bringup.demo_set).
 """
 
+import os
 from pathlib import Path
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchContext, LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from saip_bringup.demo_set import demo_set
+from saip_bringup.demo_set import PROFILES_VARIABLE, demo_set, fastdds_profile
 
 
 def _nodes(context: LaunchContext) -> list[Node]:
@@ -31,6 +32,7 @@ def _nodes(context: LaunchContext) -> list[Node]:
 def generate_launch_description() -> LaunchDescription:
     share = Path(get_package_share_directory("saip_bringup"))
     return LaunchDescription([
+        SetEnvironmentVariable(PROFILES_VARIABLE, fastdds_profile(os.environ, share)),
         DeclareLaunchArgument(
             "scenario", default_value=str(share / "config" / "demo.yaml"),
             description="scenario file whose sim: and controller: parameters the nodes get"),

@@ -8,6 +8,7 @@ stand-in recorder. ``bag``: the bag directory (must not exist; default: rosbag2'
 timestamped name in the working directory).
 """
 
+import os
 from pathlib import Path
 
 from ament_index_python.packages import get_package_share_directory
@@ -17,11 +18,12 @@ from launch.actions import (
     ExecuteProcess,
     IncludeLaunchDescription,
     OpaqueFunction,
+    SetEnvironmentVariable,
 )
 from launch.launch_description_sources import PythonLaunchDescriptionSource
 from launch.substitutions import LaunchConfiguration
 
-from saip_bringup.demo_set import demo_set
+from saip_bringup.demo_set import PROFILES_VARIABLE, demo_set, fastdds_profile
 
 
 def _recorder(context: LaunchContext) -> list[ExecuteProcess]:
@@ -38,6 +40,7 @@ def generate_launch_description() -> LaunchDescription:
     share = Path(get_package_share_directory("saip_bringup"))
     scenario = LaunchConfiguration("scenario")
     return LaunchDescription([
+        SetEnvironmentVariable(PROFILES_VARIABLE, fastdds_profile(os.environ, share)),
         DeclareLaunchArgument(
             "scenario", default_value=str(share / "config" / "demo.yaml"),
             description="scenario file whose sim: and controller: parameters the nodes get"),

@@ -14,9 +14,12 @@ from __future__ import annotations
 import shlex
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping
 
 #: The CPUs of the loop ends in real time, as ``make bench`` measured best (harness.processes).
 SIM_CPU, CONTROLLER_CPU = 0, 1
@@ -32,6 +35,17 @@ RECORDED_TOPICS = (
     "/lwr_sim/tool_pose",
     "/diagnostics",
 )
+
+
+#: The variable that names Fast DDS' XML profile file (read at each participant's creation).
+PROFILES_VARIABLE = "FASTRTPS_DEFAULT_PROFILES_FILE"
+
+
+def fastdds_profile(environ: Mapping[str, str], root: Path) -> str:
+    """The Fast DDS profile the node set runs with: the caller's, else ``root``'s
+    config/fastdds.xml (a shared-memory transport sized for a stalled reader; env.sh sets the
+    same)."""
+    return environ.get(PROFILES_VARIABLE) or str(root / "config" / "fastdds.xml")
 
 
 class DemoSetError(ValueError):

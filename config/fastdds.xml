@@ -1,0 +1,42 @@
+<?xml version="1.0" encoding="UTF-8" ?>
+<!--
+Fast DDS profile of this workspace's processes (env.sh and the launch files set
+FASTRTPS_DEFAULT_PROFILES_FILE to it unless it is already set).
+
+Why: Fast DDS' default shared-memory transport gives each participant a listening port of
+512 messages. A reader that gets no CPU for a few hundred milliseconds (a recorder on a
+loaded 2-core machine) overflows it at 1 kHz: the samples that do not fit are dropped,
+best-effort ones (/clock) for good, reliable ones until the writer repairs them, up to a
+second or more later, and a recorder stamps them there (docs/performance.md, "The recorder's
+transport"). 8192 messages hold a stall of about two seconds of what the demo records in
+real time (about 3 600 messages a second).
+The rest is the default: shared memory on this host (512 KiB segments; 4 MiB made the live
+loop no better and, in 4 of 4 A/B pairs, its late cycles more), UDPv4 for discovery and
+other hosts.
+
+Every process of a system should use the same profile: a port keeps the capacity of the
+process that created it, also after that process was killed (`fastdds shm clean` removes
+such leftovers; the harness runs it before each system it starts).
+-->
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <transport_descriptors>
+    <transport_descriptor>
+      <transport_id>saip_shm</transport_id>
+      <type>SHM</type>
+      <port_queue_capacity>8192</port_queue_capacity>
+    </transport_descriptor>
+    <transport_descriptor>
+      <transport_id>saip_udp</transport_id>
+      <type>UDPv4</type>
+    </transport_descriptor>
+  </transport_descriptors>
+  <participant profile_name="saip_participant" is_default_profile="true">
+    <rtps>
+      <userTransports>
+        <transport_id>saip_shm</transport_id>
+        <transport_id>saip_udp</transport_id>
+      </userTransports>
+      <useBuiltinTransports>false</useBuiltinTransports>
+    </rtps>
+  </participant>
+</profiles>
