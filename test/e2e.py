@@ -91,7 +91,11 @@ def running_system(
         system.start_sim()
         if start_controller:
             system.start_controller()
-            client.wait_for_messages(system.states, 1, timeout_s=60.0)
+            # each per-cycle topic heard, not just one: discovery can match one writer with
+            # this client seconds after another (seen: ~/state from cycle 0 and no
+            # /joint_states during a whole 2 s lockstep test, in 3 of 14 runs)
+            for collector in (system.states, system.joints, system.commands):
+                client.wait_for_messages(collector, 1, timeout_s=60.0)
         yield system
 
 
