@@ -96,11 +96,13 @@ def test_list_names_the_topics_sorted_with_their_types() -> None:
     plain = listed('', {STATES, SAIP})
     assert not any(' ' in line for line in plain)
 
-    def counted() -> int | None:  # a fresh process again: until discovery has found them all
-        count = int(ros2('topic', 'list', '-c').stdout)
-        return count if count >= len(plain) else None
+    def agreed() -> bool:
+        """-c counts what a listing shows. Each is a fresh process whose discovery may still
+        be finding topics (one CI run listed 3 and then counted 4), so until the two agree."""
+        names = listed('', {STATES, SAIP})
+        return int(ros2('topic', 'list', '-c').stdout) == len(names)
 
-    assert wait_until(counted, f'ros2 topic list -c to count {plain}', 60.0) == len(plain)
+    wait_until(agreed, 'ros2 topic list -c to count what ros2 topic list shows', 90.0)
 
 
 @pytest.mark.usefixtures('publishers')

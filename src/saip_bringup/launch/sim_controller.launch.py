@@ -4,6 +4,8 @@
 
 ``scenario``: the scenario whose ``sim:`` and ``controller:`` parameters the nodes get
 (default: the installed config/demo.yaml); its events are not played (saip_bringup.demo_set).
+Every process it starts gets ``FASTRTPS_DEFAULT_PROFILES_FILE``: the caller's, else the
+installed config/fastdds.xml (README "The Fast DDS profile"), as env.sh gives it.
 """
 
 import os

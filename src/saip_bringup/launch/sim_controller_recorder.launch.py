@@ -6,6 +6,8 @@ The recorder is rosbag2's own (``ros2 bag record -s mcap``), a process of its ow
 `make demo`; in the embedded environment the same command line reaches the project's
 stand-in recorder. ``bag``: the bag directory (must not exist; default: rosbag2's
 timestamped name in the working directory).
+Every process it starts gets ``FASTRTPS_DEFAULT_PROFILES_FILE``: the caller's, else the
+installed config/fastdds.xml (README "The Fast DDS profile"), as env.sh gives it.
 """
 
 import os
