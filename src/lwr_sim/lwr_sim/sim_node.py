@@ -222,8 +222,7 @@ class LwrSimNode(Node):
             elif time.monotonic() >= until or self._stop.is_set() or not self.context.ok():
                 break
         if _due(self._sim.cycle, self._params.current.clock_decimation, 1):
-            sec, nanosec = self._sim.stamp
-            self._pub_clock.publish(Clock(clock=Time(sec=sec, nanosec=nanosec)))
+            self._pub_clock.publish(Clock(clock=self._stamp_msg()))
 
     def _take_repeats(self, until: float) -> None:
         """Until the slot (monotonic ``until``), take what else comes: repeated or late answers,
@@ -290,11 +289,9 @@ class LwrSimNode(Node):
         """The observers' topics of this cycle, right after its state, each at its own
         decimation; the contact topics carry their window's peak cycle (`PeakWindow`)."""
         cycle = self._sim.cycle
-        sec, nanosec = self._sim.stamp
-        stamp = Time(sec=sec, nanosec=nanosec)
         p = self._params.current
         if _due(cycle, p.status_decimation, 0):
-            self._pub_status.publish(self._status_msg(stamp))
+            self._pub_status.publish(self._status_msg(self._stamp_msg()))
         pose_due = _due(cycle, p.tool_pose_decimation, 2)
         contacts_due = _due(cycle, p.contacts_decimation, 3)
         r: StepResult | None = None
@@ -304,13 +301,19 @@ class LwrSimNode(Node):
         if r is None:
             return
         if pose_due:
-            self._pub_pose.publish(_pose_msg(stamp, r))
+            self._pub_pose.publish(_pose_msg(self._stamp_msg(), r))
         if p.contacts_decimation:
             self._contacts.offer(cycle, r)
             if contacts_due:
                 peak_cycle, peak = self._contacts.take() or (cycle, r)
                 sec, nanosec = stamp_of(peak_cycle, self._sim.cycle_ns)
                 self._publish_contacts(Time(sec=sec, nanosec=nanosec), peak)
+
+    def _stamp_msg(self) -> Time:
+        """This cycle's stamp as a message, built only for a topic that goes out (the
+        decimated topics leave most cycles without one)."""
+        sec, nanosec = self._sim.stamp
+        return Time(sec=sec, nanosec=nanosec)
 
     def _status_msg(self, stamp: Time) -> LinkStatus:
         with self._lock:
