@@ -34,6 +34,7 @@ from harness.analysis import Series, read_bag, run_summary
 from harness.offline import run_offline
 from harness.picture import render_instant, world_of
 from harness.plots import standard_plots
+from harness.processes import apply_workspace_dds_defaults
 from harness.runner import run_scenario
 from harness.scenario import Scenario, load_scenario, scenario_from_dict
 
@@ -718,7 +719,7 @@ def _own_domain() -> None:
     its joint states and setpoints into ours. Tests take 1-100, benchmarks 101-200."""
     if "ROS_DOMAIN_ID" not in os.environ:
         os.environ["ROS_DOMAIN_ID"] = str(201 + os.getpid() % 31)
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    apply_workspace_dds_defaults()
     print(f"experiments in ROS domain {os.environ['ROS_DOMAIN_ID']}")
 
 

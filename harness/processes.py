@@ -18,12 +18,15 @@ from contextlib import suppress
 from pathlib import Path
 from typing import TYPE_CHECKING, Self, TypeVar
 
+from saip_bringup.demo_set import PROFILES_VARIABLE, fastdds_profile
+
 if TYPE_CHECKING:
     from collections.abc import Callable, Mapping, Sequence
     from types import TracebackType
 
 DEFAULT_TIMEOUT_S = 30.0
-INSTALL = Path(__file__).resolve().parents[1] / "install"  # this workspace's colcon install
+WORKSPACE = Path(__file__).resolve().parents[1]
+INSTALL = WORKSPACE / "install"  # this workspace's colcon install
 RT_PRIORITY = 50  # SCHED_FIFO priority of the real-time nodes (below the kernel's IRQ threads)
 # The recorder's: below the loop ends, above everything under normal scheduling, so that it
 # is never starved for long beside two SCHED_FIFO processes.
@@ -57,10 +60,14 @@ def wait_until(
         time.sleep(poll_s)
 
 
-def keep_discovery_local() -> None:
-    """DDS discovery on this host only, unless the caller opened it deliberately (as env.sh
-    does): a run commands an arm, and no other machine on the network should find its topics."""
+def apply_workspace_dds_defaults() -> None:
+    """What env.sh gives the processes started from it, also for a caller that did not source
+    it, unless the caller set its own: DDS discovery on this host only (a run commands an arm,
+    and no other machine on the network should find its topics), and config/fastdds.xml's
+    transport (a shared-memory port sized for a stalled reader, whose overflow loses best-effort
+    samples and puts reliable ones late on a bag's timeline)."""
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    os.environ[PROFILES_VARIABLE] = fastdds_profile(os.environ, WORKSPACE)
 
 
 def clean_stale_shared_memory() -> None:

@@ -23,7 +23,8 @@ with ``use_sim_time`` (the recorder's ``--use-sim-time``), so ``/diagnostics``, 
 and the bag's record timestamps are on the arm's timeline too, in both clock modes (in real
 time the simulated time follows the wall clock from 0). ``wall_time_bag`` keeps the bag's
 record timestamps on the system clock instead. DDS discovery stays on this host unless the
-caller set ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (`keep_discovery_local`).
+caller set ``ROS_AUTOMATIC_DISCOVERY_RANGE``, and on config/fastdds.xml's transport unless the
+caller named another profile (`apply_workspace_dds_defaults`).
 """
 
 from __future__ import annotations
@@ -55,9 +56,9 @@ from harness.processes import (
     ProcessGroup,
     RosProcess,
     WaitTimeoutError,
+    apply_workspace_dds_defaults,
     clean_stale_shared_memory,
     installed_executable,
-    keep_discovery_local,
     rt_permitted,
     rt_prefix,
     wait_until,
@@ -207,7 +208,7 @@ def run_scenario(
     timestamps on the simulated clock (the system clock with ``wall_time_bag``). A lockstep
     run whose start or record was disturbed (`RunDisturbedError`) is run again, from fresh
     processes."""
-    keep_discovery_local()
+    apply_workspace_dds_defaults()
     clean_stale_shared_memory()
     for attempt in range(1, RUN_ATTEMPTS + 1):
         try:

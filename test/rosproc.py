@@ -28,10 +28,12 @@ from rclpy.signals import SignalHandlerOptions
 
 from harness import processes
 from harness.processes import DEFAULT_TIMEOUT_S, RosProcess, WaitTimeoutError, wait_until
+from saip_bringup.demo_set import PROFILES_VARIABLE, fastdds_profile
 
 __all__ = [
     'PYTHON_M', 'REPO_ROOT', 'GraphProbe', 'ProcessGroup', 'RosProcess', 'WaitTimeoutError',
-    'domain_id', 'isolate_this_process', 'ros_env', 'run_command', 'wait_until',
+    'domain_id', 'isolate_this_process', 'isolation_vars', 'ros_env', 'run_command',
+    'wait_until',
 ]
 
 if TYPE_CHECKING:
@@ -57,6 +59,8 @@ def isolation_vars() -> dict[str, str]:
         'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
         'ROS_STATIC_PEERS': '',  # no unicast peer a calling shell may have named
         'RMW_IMPLEMENTATION': os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp'),
+        # the workspace's transport, as env.sh sets it (test_recorder's stall test needs it)
+        PROFILES_VARIABLE: fastdds_profile(os.environ, REPO_ROOT),
     }
 
 

@@ -19,9 +19,17 @@ from pathlib import Path
 from typing import NamedTuple
 
 import pytest
-from rosproc import PYTHON_M, REPO_ROOT, GraphProbe, ProcessGroup, domain_id, wait_until
+from rosproc import (
+    PYTHON_M,
+    REPO_ROOT,
+    GraphProbe,
+    ProcessGroup,
+    domain_id,
+    isolation_vars,
+    wait_until,
+)
 
-from harness.processes import keep_discovery_local
+from harness.processes import apply_workspace_dds_defaults
 from saip_bringup.demo_set import PROFILES_VARIABLE
 
 POLICY = REPO_ROOT / 'config' / 'sros2' / 'policy.xml'
@@ -63,11 +71,26 @@ def test_env_sh_names_the_workspaces_fastdds_profile_unless_one_is_set() -> None
 
 def test_the_runner_keeps_discovery_local_unless_opened(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.delenv('ROS_AUTOMATIC_DISCOVERY_RANGE', raising=False)
-    keep_discovery_local()
+    apply_workspace_dds_defaults()
     assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET')
-    keep_discovery_local()
+    apply_workspace_dds_defaults()
     assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SUBNET'
+
+
+def test_the_runner_and_the_tests_use_the_workspaces_fastdds_profile_unless_one_is_set(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Also where the shell did not source env.sh: `python -m harness.demo`, the experiments
+    (`harness.runner`), and `python -m pytest test` (rosproc)."""
+    workspace = str(REPO_ROOT / 'config' / 'fastdds.xml')
+    for caller, expected in ((None, workspace), ('/etc/mine.xml', '/etc/mine.xml')):
+        if caller is None:
+            monkeypatch.delenv(PROFILES_VARIABLE, raising=False)
+        else:
+            monkeypatch.setenv(PROFILES_VARIABLE, caller)
+        assert isolation_vars()[PROFILES_VARIABLE] == expected
+        apply_workspace_dds_defaults()
+        assert os.environ[PROFILES_VARIABLE] == expected
 
 
 def udp_ports(pid: int) -> set[int]:
@@ -95,7 +118,7 @@ def multicast_discovery_port() -> int:
 
 
 def test_a_node_of_the_isolated_environment_opens_no_multicast_discovery(tmp_path: Path) -> None:
-    """rosproc's environment (the tests', and the runner's through keep_discovery_local) has
+    """rosproc's environment (the tests', and the runner's: apply_workspace_dds_defaults) has
     LOCALHOST: Fast DDS then opens no multicast discovery port, only unicast ones. (With
     SUBNET the same node holds that port, seen with `ss -uanp`; not run here, since it would
     announce the test's participant to the network.)"""
