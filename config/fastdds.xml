@@ -14,6 +14,12 @@ The rest is the default: shared memory on this host (512 KiB segments; 4 MiB mad
 loop no better and, in 4 of 4 A/B pairs, its late cycles more), UDPv4 for discovery and
 other hosts.
 
+Each participant announces itself every 250 ms instead of Fast DDS' 3 s. A process that starts
+beside running ones was otherwise often matched with them only at their next announcement:
+of 18 starts measured, 7 took 1.4-2.9 s to get a first message, the others 0.18-0.91 s; with
+250 ms, 23 of 23 took 0.16-0.76 s. Every `ros2` command, tool and test process starts that
+way. The announcements cost the running processes a few small datagrams a second.
+
 Every process of a system should use the same profile: a port keeps the capacity of the
 process that created it, also after that process was killed (`fastdds shm clean` removes
 such leftovers; the harness runs it before each system it starts).
@@ -37,6 +43,14 @@ such leftovers; the harness runs it before each system it starts).
         <transport_id>saip_udp</transport_id>
       </userTransports>
       <useBuiltinTransports>false</useBuiltinTransports>
+      <builtin>
+        <discovery_config>
+          <leaseAnnouncement>
+            <sec>0</sec>
+            <nanosec>250000000</nanosec>
+          </leaseAnnouncement>
+        </discovery_config>
+      </builtin>
     </rtps>
   </participant>
 </profiles>
