@@ -15,8 +15,9 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rosproc import REPO_ROOT, ProcessGroup, WaitTimeoutError, isolate_this_process
 from sensor_msgs.msg import JointState
 
-from harness.analysis import read_bag
+from harness.analysis import read_bag, run_summary
 from harness.demo import report
+from harness.offline import run_offline
 from harness.processes import installed_executable, wait_until
 from harness.runner import free_udp_ports, run_scenario
 from harness.scenario import load_scenario, scenario_from_dict
@@ -180,15 +181,17 @@ def test_the_demo_in_lockstep_over_udp_gives_the_energies_and_limits_of_dds(
     tmp_path: Path,
 ) -> None:
     """Not bit for bit: FRI carries float32 positions and no velocity (lwr_fri differentiates),
-    so the two runs differ by rounding; contact and energies agree to 1e-3 or better."""
+    so the two runs differ by rounding; contact and energies agree to 1e-3 or better.
+
+    The DDS side is the offline runner's: the torques of a DDS lockstep run, bit for bit, from
+    its first answered state 1 on (test_experiments), in a tenth of its wall time."""
     isolate_this_process()
     scenario = load_scenario(REPO_ROOT / "config" / "demo.yaml")
-    summaries = {}
-    for link in ("dds", "fri_udp"):
-        result = run_scenario(scenario, tmp_path / link, "lockstep", on_progress=lambda _: None,
-                              link=link)
-        summaries[link] = report(result, scenario)
-    dds, udp = summaries["dds"], summaries["fri_udp"]
+    result = run_scenario(scenario, tmp_path / "fri_udp", "lockstep", on_progress=lambda _: None,
+                          link="fri_udp")
+    udp = run_summary(read_bag(result.bag), result.event_cycles)
+    offline = run_offline(scenario, first_answer_cycle=1, on_progress=lambda _: None)
+    dds = run_summary(offline.series, offline.event_cycles)
     for s in (dds, udp):
         _limits_hold(s)
     assert udp["events"] == dds["events"]
