@@ -37,7 +37,6 @@ import json
 import math
 import os
 import shutil
-import struct
 import sys
 import time
 from pathlib import Path
@@ -72,6 +71,7 @@ from lwr_sim.fri import FriLink, Mode
 from lwr_sim.loop_record import LoopRecord
 from lwr_sim.sim_parameters import SimParameters
 from lwr_sim.world import read_joint_limits
+from saip_common.cdr import header_stamp_ns
 from saip_msgs.msg import SaipState
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -172,12 +172,6 @@ def drive(client: SystemClient, until: float, stats: ProcStats) -> None:
         time.sleep(SETPOINT_PERIOD_S)
 
 
-def cdr_stamp_ns(raw: bytes) -> int:
-    """Header stamp of a serialized message whose first field is a std_msgs/Header."""
-    sec, nanosec = struct.unpack_from("<iI", raw, 4)  # after the 4-byte CDR encapsulation
-    return sec * 1_000_000_000 + nanosec
-
-
 def read_bag(bag: Path) -> tuple[np.ndarray, dict[str, object]]:
     """``compute_time`` [µs] of every ``~/state``, and what the bag lost: the simulator's
     states must be contiguous (one per 1 ms cycle), and every state the controller answered
@@ -185,7 +179,7 @@ def read_bag(bag: Path) -> tuple[np.ndarray, dict[str, object]]:
     compute, stamps = [], {topic: [] for topic in BAG_TOPICS}
     reader = Bag(bag)
     for message in reader.messages(BAG_TOPICS):
-        stamps[message.topic].append(cdr_stamp_ns(message.data))
+        stamps[message.topic].append(header_stamp_ns(message.data))
         if message.topic == "/saip_controller/state":
             compute.append(reader.decode(message).compute_time)
     states, commands, saip = (np.unique(stamps[t]) for t in BAG_TOPICS)

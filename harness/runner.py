@@ -417,8 +417,7 @@ class _Driver:
         wait_until(lambda: len(self.clock) > count, "one stepped cycle", 60.0, POLL_S)
 
     def now_ns(self) -> int:
-        last = self.clock.snapshot()[-1:]
-        return stamp_ns(last[0]) if last else 0
+        return self.clock.newest_stamp_ns()
 
     def run(self, scenario: Scenario, on_progress: Callable[[str], None]) -> list[tuple[str, int]]:
         """Apply every event, and every reference as one trajectory at its start, at exactly

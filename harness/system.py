@@ -30,6 +30,7 @@ from rclpy.task import Future
 from std_srvs.srv import SetBool, Trigger
 
 from harness.processes import DEFAULT_TIMEOUT_S, WaitTimeoutError, wait_until
+from saip_common.cdr import header_stamp_ns
 from saip_common.hot_loop import HotSubscription
 from saip_msgs.srv import ApplyPush, SetPhantomPose
 
@@ -63,6 +64,14 @@ class Collector:
     def __len__(self) -> int:
         with self._lock:
             return len(self.messages)
+
+    def newest_stamp_ns(self) -> int:
+        """The header stamp [ns] of the last message (0 before the first), without a copy."""
+        with self._lock:
+            if not self.messages:
+                return 0
+            stamp = self.messages[-1].header.stamp
+        return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 class Newest:
@@ -101,6 +110,13 @@ class Newest:
         self._take()
         with self._lock:
             return self._taken
+
+    def newest_stamp_ns(self) -> int:
+        """The header stamp [ns] of the newest message (0 before the first), read from its
+        bytes: the runner asks at every 1 ms poll, and a whole deserialization is ~30 µs."""
+        self._take()
+        with self._lock:
+            return 0 if self._raw is None else header_stamp_ns(self._raw)
 
     def destroy(self) -> None:
         """Release the subscription's wait set (the node destroys the subscription)."""

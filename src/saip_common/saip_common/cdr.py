@@ -166,6 +166,14 @@ def _check_header(buf: bytes) -> None:
         raise CdrError(f"encapsulation {kind.hex(' ')} is not CDR little-endian (00 01)")
 
 
+def header_stamp_ns(buf: bytes) -> int:
+    """The header stamp [ns] of a serialized message whose first field is a std_msgs/Header,
+    without decoding the rest (a runner polling where the simulation is needs no more)."""
+    _check_header(buf)
+    sec, nanosec = _STAMP.unpack_from(buf, ORIGIN)
+    return sec * 1_000_000_000 + nanosec
+
+
 def _read_arrays(buf: bytes, offset: int, arrays: int) -> list[FloatArray]:
     """`arrays` float64[] from a 4-aligned offset on."""
     values = []

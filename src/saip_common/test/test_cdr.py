@@ -188,6 +188,26 @@ def test_torque_command_encoder_writes_rclpys_bytes(parts: tuple) -> None:
     assert outside(serialize_message(msg), pads, len(ref)) == mine
 
 
+@SETTINGS
+@given(uniform_joint_state())
+def test_header_stamp_is_read_from_rclpys_bytes_of_any_stamped_message(parts: tuple) -> None:
+    *_, s, ns = parts
+    expected = s * 1_000_000_000 + ns
+    assert cdr.header_stamp_ns(serialize_message(joint_state(*parts))) == expected
+    state = SaipState()
+    state.header.stamp.sec, state.header.stamp.nanosec = s, ns
+    assert cdr.header_stamp_ns(serialize_message(state)) == expected
+
+
+def test_header_stamp_of_bytes_that_hold_none_is_refused() -> None:
+    none = np.zeros(0)
+    whole = serialize_message(joint_state("", [], none, none, none, 1, 2))
+    with pytest.raises(CdrError, match="too short"):
+        cdr.header_stamp_ns(whole[:8])
+    with pytest.raises(CdrError, match="big-endian"):
+        cdr.header_stamp_ns(b"\x00\x00" + whole[2:])
+
+
 def test_encoder_writes_each_cycle_over_the_last() -> None:
     encoder = JointStateEncoder(LWR, "world")
     first = encoder.encode(1, 2, np.ones(7), np.zeros(7), np.full(7, 3.0))
