@@ -232,7 +232,8 @@ def run_system(out: Path, duration_s: float, rt: bool, record_all: bool,
                                              "-p", f"listen_port:={remote_port}",
                                              "-p", f"krc_port:={krc_port}",
                                              *loop_args(rt, controller_cpu, [])])
-            remote.wait_for_output("FRI 1.0 remote side on", timeout_s=60.0)
+            # its socket is bound before it creates its publishers (lwr_fri.fri_node)
+            client.wait_for_publisher("/joint_states", "lwr_fri", 60.0, remote)
         controller = procs.start("saip_controller", [installed_executable("saip_controller"),
                                                      "--ros-args",
                                                      *loop_args(rt, controller_cpu,

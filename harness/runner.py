@@ -305,7 +305,8 @@ def _start_loop(procs: ProcessGroup, client: SystemClient, install: Path, clock_
     if remote_args is not None:
         remote = procs.start("lwr_fri", [installed_executable("lwr_fri", install=install),
                                          *remote_args])
-        remote.wait_for_output("FRI 1.0 remote side on", timeout_s=60.0)
+        # its socket is bound before it creates its publishers (lwr_fri.fri_node)
+        client.wait_for_publisher("/joint_states", "lwr_fri", 60.0, remote)
         loop.append(remote)
     loop.append(procs.start("lwr_sim", [installed_executable("lwr_sim", install=install),
                                         *sim_args]))

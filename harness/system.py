@@ -9,7 +9,7 @@ caller, never the callbacks. Nothing here knows the controller's internals.
 from __future__ import annotations
 
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, Self
 
 import rclpy
@@ -29,7 +29,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 from std_srvs.srv import SetBool, Trigger
 
-from harness.processes import DEFAULT_TIMEOUT_S, WaitTimeoutError, wait_until
+from harness.processes import DEFAULT_TIMEOUT_S, RosProcess, WaitTimeoutError, wait_until
 from saip_common.cdr import header_stamp_ns
 from saip_common.hot_loop import HotSubscription
 from saip_msgs.srv import ApplyPush, SetPhantomPose
@@ -221,12 +221,33 @@ class SystemClient:
         return collector.snapshot()
 
     def wait_for_subscription(self, topic: str, node_name: str,
-                              timeout_s: float = DEFAULT_TIMEOUT_S) -> None:
+                              timeout_s: float = DEFAULT_TIMEOUT_S,
+                              process: RosProcess | None = None) -> None:
         """Until the graph shows ``node_name``'s subscription to ``topic`` (a graph event,
-        not a log line of the node's)."""
-        wait_until(lambda: any(info.node_name == node_name for info in
-                               self.node.get_subscriptions_info_by_topic(topic)),
-                   f"{node_name} subscribed to {topic}", timeout_s)
+        not a log line of the node's); with ``process``, fail as soon as that one exits."""
+        self._wait_for_endpoint(self.node.get_subscriptions_info_by_topic, topic, node_name,
+                                "subscribed to", timeout_s, process)
+
+    def wait_for_publisher(self, topic: str, node_name: str,
+                           timeout_s: float = DEFAULT_TIMEOUT_S,
+                           process: RosProcess | None = None) -> None:
+        """Until the graph shows ``node_name``'s publisher of ``topic`` (as
+        `wait_for_subscription`)."""
+        self._wait_for_endpoint(self.node.get_publishers_info_by_topic, topic, node_name,
+                                "publishing", timeout_s, process)
+
+    @staticmethod
+    def _wait_for_endpoint(endpoints: Callable[[str], list[Any]], topic: str, node_name: str,
+                           what: str, timeout_s: float, process: RosProcess | None) -> None:
+        def seen() -> bool:
+            if any(info.node_name == node_name for info in endpoints(topic)):
+                return True
+            if process is not None and not process.running():
+                raise WaitTimeoutError(f"{process.name} exited ({process.popen.returncode}) "
+                                       f"before {what} {topic}:\n{process.output()}")
+            return False
+
+        wait_until(seen, f"{node_name} {what} {topic}", timeout_s)
 
     # --- parameters ------------------------------------------------------------------------
 

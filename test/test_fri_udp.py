@@ -110,7 +110,7 @@ def test_lwr_fri_answers_its_krc_and_refuses_every_hostile_datagram(tmp_path: Pa
             "-p", f"krc_port:={krc_port}", "-p", f"answer_timeout:={ANSWER_TIMEOUT_S}",
             "-p", "status_decimation:=1", "-p", "diagnostics_period:=0.1",
             "-p", "thread_priority:=0"])
-        node.wait_for_output("FRI 1.0 remote side on", timeout_s=60.0)
+        client.wait_for_publisher("/joint_states", "lwr_fri", 60.0, node)
         status = client.collect(LinkStatus, "/lwr_sim/link_status")
         diagnostics = client.collect(DiagnosticArray, "/diagnostics")
         krc = FakeKrc(client, krc_port, ("127.0.0.1", listen))

@@ -70,6 +70,7 @@ class LwrFriNode(Node):
         self._poll.register(self._sock, select.POLLIN)
         self._buf = bytearray(RECV_BYTES)
         self._view = memoryview(self._buf)
+        # After the bind: the harness takes this publisher in the graph as "listening".
         self._pub_state = self.create_publisher(JointState, "joint_states", PUBLISH_QOS)
         self._pub_status = self.create_publisher(LinkStatus, "/lwr_sim/link_status",
                                                  PUBLISH_QOS)
