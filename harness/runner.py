@@ -331,7 +331,7 @@ def _check_first_answer(states: Newest | None) -> None:
     assert states is not None
     first_ns = round(PERIOD_S * NS)
     try:
-        wait_until(lambda: any(stamp_ns(m) == first_ns for m in states.snapshot()),
+        wait_until(lambda: states.newest_stamp_ns() == first_ns,
                    "the controller's answer to state 1", ANSWER_WAIT_S, POLL_S)
     except WaitTimeoutError:
         raise RunDisturbedError("no answer to state 1 seen") from None
@@ -469,7 +469,7 @@ class _Driver:
         # cycle early, and a pose event keeps this cycle's orientation. If it does not come
         # (under load), the newest state received stands in.
         try:
-            wait_until(lambda: any(stamp_ns(m) >= target_ns for m in states.snapshot()),
+            wait_until(lambda: states.newest_stamp_ns() >= target_ns,
                        "the controller's state", ANSWER_WAIT_S, POLL_S)
         except WaitTimeoutError:
             print(f"runner: no ~/state of the cycle before the event at {target_ns / NS:g} s "
