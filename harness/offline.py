@@ -43,6 +43,7 @@ from harness.scenario import Event, Scenario
 from lwr_description import urdf_path
 from lwr_sim.scene import Pose
 from lwr_sim.sim_cycle import SimCycle
+from lwr_sim.world import StepResult
 from saip_controller.core import RobotModel, SaipOutput, SaipParameters, SaipTarget, apply_changes
 from saip_controller.core.state_cycle import StateCycle
 from saip_controller.messages import (
@@ -86,6 +87,16 @@ class _Table:
             column[k] = value
         self.rows = max(self.rows, k + 1)
 
+    def put_columns(self, ks: np.ndarray, t: np.ndarray, columns: dict[str, Any]) -> None:
+        """Rows ``ks`` at times ``t`` at once: one column (a row per k) for each field."""
+        self.t[ks] = t
+        for name, column in columns.items():
+            values = np.asarray(column, dtype=float)
+            full = np.full((self.n, *values.shape[1:]), np.nan)
+            full[ks] = values
+            self.fields[name] = full
+        self.rows = max(self.rows, int(ks[-1]) + 1)
+
     def series(self) -> Series:
         keep = np.isfinite(self.t[: self.rows])
         return Series(self.t[: self.rows][keep],
@@ -94,12 +105,6 @@ class _Table:
 
 _POSE_FIELDS = ("position.x", "position.y", "position.z", "orientation.x", "orientation.y",
                 "orientation.z", "orientation.w")
-
-
-def _pose_fields(prefix: str, H: np.ndarray) -> dict[str, float]:
-    """A pose as the bag flattens it (``prefix.position.x`` ... ``prefix.orientation.w``), by
-    the node's own conversion (`pose_values`), without a message object per cycle."""
-    return {f"{prefix}.{name}": v for name, v in zip(_POSE_FIELDS, pose_values(H), strict=True)}
 
 
 def _setpoint_pose(xyz: list[float], quat_xyzw: tuple[float, ...]) -> np.ndarray:
@@ -194,6 +199,10 @@ def run_offline(scenario: Scenario, first_answer_cycle: int = 0,
         "/lwr_sim/link_status")}
     timeline = _timeline(scenario, cycle_s)
     applied: list[tuple[str, int]] = []
+    # Rows are kept per cycle and become columns at the end: a run's series in one pass each
+    # (put per cycle and field was a fifth of the run's time).
+    world_rows: list[tuple[int, float, StepResult]] = []
+    controller_rows: list[tuple[int, float, SaipOutput, np.ndarray]] = []
     status_every = world.params.status_decimation
     result = world.reset()
     sim = SimCycle(world, world.params, result)
@@ -211,7 +220,7 @@ def run_offline(scenario: Scenario, first_answer_cycle: int = 0,
             sim.close((k - 1) * cycle_s)
             result = world.observe()
         stamp = sim.state_sent(t)
-        _record_world(tables, k, t, result)
+        world_rows.append((k, t, result))
         if k % status_every == 0:
             s = link.status()
             tables["/lwr_sim/link_status"].put(k, t, {
@@ -225,7 +234,10 @@ def run_offline(scenario: Scenario, first_answer_cycle: int = 0,
         ctl.deliver(items)
         out, target = ctl.on_state(result.q, result.qd, stamp[0] * NS + stamp[1], t)
         link.on_command(stamp, out.tau_applied, t)
-        _record_controller(tables, k, t, out, target)
+        controller_rows.append((k, t, out, target.H_d0))
+    _record_world(tables, world_rows)
+    if controller_rows:
+        _record_controller(tables, controller_rows)
     on_progress(f"[{scenario.name}] offline: {scenario.duration:g} s simulated in "
                 f"{time.monotonic() - started:.1f} s")
     series = {name: table.series() for name, table in tables.items() if table.rows}
@@ -236,41 +248,58 @@ def _finite(value: float) -> float:
     return value if np.isfinite(value) else 0.0
 
 
-def _record_world(tables: dict[str, _Table], k: int, t: float, r: Any) -> None:
-    tables["/joint_states"].put(k, t, {"position": r.q, "velocity": r.qd,
-                                       "effort": r.tau_msr})
-    pose = {f"pose.position.{a}": float(v) for a, v in zip(_AXES, r.tool_position, strict=True)}
-    pose.update({f"pose.orientation.{a}": float(v)
-                 for a, v in zip("wxyz", r.tool_quat_wxyz, strict=True)})
-    tables["/lwr_sim/tool_pose"].put(k, t, pose)
-    for topic, wrench in (("/lwr_sim/contact_wrench", np.sum(r.link_wrenches, axis=0)),
-                          ("/lwr_sim/phantom_wrench", r.phantom_wrench)):
-        tables[topic].put(k, t, {
-            **{f"wrench.force.{a}": float(v) for a, v in zip(_AXES, wrench[:3], strict=True)},
-            **{f"wrench.torque.{a}": float(v) for a, v in zip(_AXES, wrench[3:], strict=True)}})
-    tables["/lwr_sim/contact_status"].put(k, t, {
-        "robot_contacts": r.robot_contacts, "phantom_power": r.phantom_power,
-        "phantom_energy": r.phantom_energy,
-        **{f"phantom_displacement.{a}": float(v)
-           for a, v in zip(_AXES, r.phantom_displacement, strict=True)}})
+def _axes(prefix: str, values: np.ndarray, axes: str = _AXES) -> dict[str, np.ndarray]:
+    """Columns ``prefix.x`` ... of rows of vectors, as the bag flattens a vector message."""
+    return {f"{prefix}.{a}": values[:, i] for i, a in enumerate(axes)}
 
 
-def _record_controller(tables: dict[str, _Table], k: int, t: float, out: SaipOutput,
-                       target: SaipTarget) -> None:
-    tables["/torque_command"].put(k, t, {"effort": out.tau_applied})
-    tables["/saip_controller/state"].put(k, t, {
-        "e_max": out.e_max, "p_max": out.p_max, "energy_kinetic": out.energy_kinetic,
-        "energy_potential": out.energy_potential,
-        "energy_potential_initial": out.energy_potential_initial,
-        "energy_total": out.energy_total, "stiffness_scale": out.stiffness_scale,
-        "feedforward_scale": out.feedforward_scale,
-        "damping_scale": out.damping_scale, "power_scale": out.power_scale,
-        "power_manipulator": out.power_manipulator,
-        "power_manipulator_desired": out.power_manipulator_desired,
-        "power_gravity": out.power_gravity, "tank_energy": out.tank_energy,
-        "tank_depleted": out.tank_depleted, "tau_desired": out.tau_desired,
-        "tau_tank": out.tau_tank, "tau_applied": out.tau_applied,
-        "tau_gravity": out.tau_gravity, "torque_saturated": out.torque_saturated,
-        "position_error": out.error_translational,
-        "orientation_error": out.error_rotational, "compute_time": 0.0,
-        **_pose_fields("tool_pose", out.tool_pose), **_pose_fields("target_pose", target.H_d0)})
+def _record_world(tables: dict[str, _Table], rows: list[tuple[int, float, StepResult]]
+                  ) -> None:
+    ks = np.array([k for k, _, _ in rows])
+    t = np.array([t for _, t, _ in rows])
+    results = [r for _, _, r in rows]
+
+    def column(name: str) -> np.ndarray:
+        return np.array([getattr(r, name) for r in results], dtype=float)
+
+    tables["/joint_states"].put_columns(ks, t, {
+        "position": column("q"), "velocity": column("qd"), "effort": column("tau_msr")})
+    tables["/lwr_sim/tool_pose"].put_columns(ks, t, {
+        **_axes("pose.position", column("tool_position")),
+        **_axes("pose.orientation", column("tool_quat_wxyz"), "wxyz")})
+    link_sum = np.array([np.sum(r.link_wrenches, axis=0) for r in results])
+    for topic, wrench in (("/lwr_sim/contact_wrench", link_sum),
+                          ("/lwr_sim/phantom_wrench", column("phantom_wrench"))):
+        tables[topic].put_columns(ks, t, {**_axes("wrench.force", wrench[:, :3]),
+                                          **_axes("wrench.torque", wrench[:, 3:])})
+    tables["/lwr_sim/contact_status"].put_columns(ks, t, {
+        "robot_contacts": column("robot_contacts"), "phantom_power": column("phantom_power"),
+        "phantom_energy": column("phantom_energy"),
+        **_axes("phantom_displacement", column("phantom_displacement"))})
+
+
+def _record_controller(tables: dict[str, _Table],
+                       rows: list[tuple[int, float, SaipOutput, np.ndarray]]) -> None:
+    ks = np.array([k for k, _, _, _ in rows])
+    t = np.array([t for _, t, _, _ in rows])
+    outs = [out for _, _, out, _ in rows]
+
+    def column(name: str) -> np.ndarray:
+        return np.array([getattr(out, name) for out in outs], dtype=float)
+
+    def pose(prefix: str, poses: list[np.ndarray]) -> dict[str, np.ndarray]:
+        values = np.array([pose_values(H) for H in poses])  # the node's own conversion
+        return {f"{prefix}.{name}": values[:, i] for i, name in enumerate(_POSE_FIELDS)}
+
+    tables["/torque_command"].put_columns(ks, t, {"effort": column("tau_applied")})
+    fields = ("e_max", "p_max", "energy_kinetic", "energy_potential",
+              "energy_potential_initial", "energy_total", "stiffness_scale",
+              "feedforward_scale", "damping_scale", "power_scale", "power_manipulator",
+              "power_manipulator_desired", "power_gravity", "tank_energy", "tank_depleted",
+              "tau_desired", "tau_tank", "tau_applied", "tau_gravity", "torque_saturated")
+    tables["/saip_controller/state"].put_columns(ks, t, {
+        **{name: column(name) for name in fields},
+        "position_error": column("error_translational"),
+        "orientation_error": column("error_rotational"), "compute_time": np.zeros(len(rows)),
+        **pose("tool_pose", [out.tool_pose for out in outs]),
+        **pose("target_pose", [H for _, _, _, H in rows])})
