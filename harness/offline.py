@@ -55,6 +55,7 @@ from saip_controller.messages import (
 )
 
 NS = 1_000_000_000
+ROWS_PER_PASS = 1000  # cycles recorded at once (`run_offline`)
 _AXES = "xyz"
 
 
@@ -92,9 +93,11 @@ class _Table:
         self.t[ks] = t
         for name, column in columns.items():
             values = np.asarray(column, dtype=float)
-            full = np.full((self.n, *values.shape[1:]), np.nan)
+            full = self.fields.get(name)
+            if full is None:
+                full = np.full((self.n, *values.shape[1:]), np.nan)
+                self.fields[name] = full
             full[ks] = values
-            self.fields[name] = full
         self.rows = max(self.rows, int(ks[-1]) + 1)
 
     def series(self) -> Series:
@@ -199,8 +202,8 @@ def run_offline(scenario: Scenario, first_answer_cycle: int = 0,
         "/lwr_sim/link_status")}
     timeline = _timeline(scenario, cycle_s)
     applied: list[tuple[str, int]] = []
-    # Rows are kept per cycle and become columns at the end: a run's series in one pass each
-    # (put per cycle and field was a fifth of the run's time).
+    # Rows are kept per cycle and become columns every ROWS_PER_PASS cycles: put per cycle and
+    # field was a fifth of a run's time; kept whole, a long run's rows would fill the memory.
     world_rows: list[tuple[int, float, StepResult]] = []
     controller_rows: list[tuple[int, float, SaipOutput, np.ndarray]] = []
     status_every = world.params.status_decimation
@@ -208,6 +211,8 @@ def run_offline(scenario: Scenario, first_answer_cycle: int = 0,
     sim = SimCycle(world, world.params, result)
     link = sim.link
     for k in range(n_cycles):
+        if len(world_rows) >= ROWS_PER_PASS:
+            _record(tables, world_rows, controller_rows)
         t = k * cycle_s
         items = timeline.get(k, [])
         if k > 0:
@@ -235,9 +240,7 @@ def run_offline(scenario: Scenario, first_answer_cycle: int = 0,
         out, target = ctl.on_state(result.q, result.qd, stamp[0] * NS + stamp[1], t)
         link.on_command(stamp, out.tau_applied, t)
         controller_rows.append((k, t, out, target.H_d0))
-    _record_world(tables, world_rows)
-    if controller_rows:
-        _record_controller(tables, controller_rows)
+    _record(tables, world_rows, controller_rows)
     on_progress(f"[{scenario.name}] offline: {scenario.duration:g} s simulated in "
                 f"{time.monotonic() - started:.1f} s")
     series = {name: table.series() for name, table in tables.items() if table.rows}
@@ -246,6 +249,17 @@ def run_offline(scenario: Scenario, first_answer_cycle: int = 0,
 
 def _finite(value: float) -> float:
     return value if np.isfinite(value) else 0.0
+
+
+def _record(tables: dict[str, _Table], world_rows: list[tuple[int, float, StepResult]],
+            controller_rows: list[tuple[int, float, SaipOutput, np.ndarray]]) -> None:
+    """Move the rows kept so far into the tables."""
+    if world_rows:
+        _record_world(tables, world_rows)
+        world_rows.clear()
+    if controller_rows:
+        _record_controller(tables, controller_rows)
+        controller_rows.clear()
 
 
 def _axes(prefix: str, values: np.ndarray, axes: str = _AXES) -> dict[str, np.ndarray]:
