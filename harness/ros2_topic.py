@@ -27,6 +27,8 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import signal
+import threading
 import time
 from collections import deque
 from itertools import pairwise
@@ -92,16 +94,26 @@ class TopicNode:
 
     def spin(self, until: float | None = None, done: list[bool] | None = None) -> None:
         """Serve callbacks until the monotonic time ``until`` (None: forever), or until
-        ``done`` holds True, or Ctrl-C."""
+        ``done`` holds True, or Ctrl-C.
+
+        Ctrl-C sets a flag the loop looks at every 0.1 s, instead of raising
+        KeyboardInterrupt wherever the main thread is: once in a clean-clone CI run, ``topic
+        hz`` went on reporting for 10 s after its SIGINT, as if the interrupt had been
+        swallowed inside the executor (where, not found)."""
+        interrupted = threading.Event()
+        previous = signal.signal(signal.SIGINT, lambda _sig, _frame: interrupted.set())
         try:
-            while self.context.ok() and not (done and done[0]):
+            while self.context.ok() and not interrupted.is_set() and not (done and done[0]):
                 left = None if until is None else until - time.monotonic()
                 if left is not None and left <= 0:
                     return
                 self.executor.spin_once(timeout_sec=0.1 if left is None else min(left, 0.1))
         except (KeyboardInterrupt, ExternalShutdownException):
-            if done is not None:
-                done[0] = True
+            interrupted.set()
+        finally:
+            signal.signal(signal.SIGINT, previous)
+        if interrupted.is_set() and done is not None:
+            done[0] = True
 
     def discover(self, spin_time_s: float) -> list[tuple[str, list[str]]]:
         """The graph's topics and types after at least spin_time_s, and once nothing new was
