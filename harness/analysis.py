@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from harness.bags import Bag
+from saip_common.stamps import stamp_ns
 
 NS = 1e-9
 
@@ -71,7 +72,7 @@ def read_bag(bag: Path, topics: tuple[str, ...] | None = None) -> dict[str, Seri
         flat: dict[str, Any] = {}
         _flatten(msg, "", flat)
         rows[message.topic].append(flat)
-        stamps[message.topic].append(header.stamp.sec * 1_000_000_000 + header.stamp.nanosec)
+        stamps[message.topic].append(stamp_ns(header.stamp))
     series = {}
     for topic, items in rows.items():
         names = [k for k in items[0] if all(k in r for r in items)]

@@ -41,6 +41,7 @@ from lwr_sim.world import World
 from saip_common.cdr import JointStateEncoder
 from saip_common.hot_loop import CYCLE_QOS, PUBLISH_QOS, HotSubscription, tune_process
 from saip_common.realtime import RealtimeParameters, apply_realtime
+from saip_common.stamps import NS_PER_S
 from saip_controller.core import RobotModel, SaipController, SaipParameters, SaipTarget
 
 PING, PONG = "bench_ping", "bench_pong"
@@ -119,13 +120,13 @@ class Ping(Node):
         if self.ticks == 0:
             self.start = now * 1e-9
         self.ticks += 1
-        self._msg.header.stamp.sec, self._msg.header.stamp.nanosec = divmod(now, 1_000_000_000)
+        self._msg.header.stamp.sec, self._msg.header.stamp.nanosec = divmod(now, NS_PER_S)
         self._msg.position = [0.1] * 7
         self._msg.velocity = [0.0] * 7
         self._pub.publish(self._msg)
 
     def _on_pong(self, msg: Float64MultiArray) -> None:
-        sent_ns = int(msg.data[0]) * 1_000_000_000 + int(msg.data[1])
+        sent_ns = int(msg.data[0]) * NS_PER_S + int(msg.data[1])
         self.latency.add((time.monotonic_ns() - sent_ns) * 1e-3)
 
     def result(self) -> dict[str, object]:

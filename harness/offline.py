@@ -44,6 +44,7 @@ from lwr_description import urdf_path
 from lwr_sim.scene import Pose
 from lwr_sim.sim_cycle import SimCycle
 from lwr_sim.world import StepResult
+from saip_common.stamps import NS_PER_S
 from saip_controller.core import RobotModel, SaipOutput, SaipParameters, SaipTarget, apply_changes
 from saip_controller.core.state_cycle import StateCycle
 from saip_controller.messages import (
@@ -54,7 +55,6 @@ from saip_controller.messages import (
     pose_values,
 )
 
-NS = 1_000_000_000
 ROWS_PER_PASS = 1000  # cycles recorded at once (`run_offline`)
 _AXES = "xyz"
 
@@ -237,7 +237,7 @@ def run_offline(scenario: Scenario, first_answer_cycle: int = 0,
         if k < first_answer_cycle:
             continue
         ctl.deliver(items)
-        out, target = ctl.on_state(result.q, result.qd, stamp[0] * NS + stamp[1], t)
+        out, target = ctl.on_state(result.q, result.qd, stamp[0] * NS_PER_S + stamp[1], t)
         link.on_command(stamp, out.tau_applied, t)
         controller_rows.append((k, t, out, target.H_d0))
     _record(tables, world_rows, controller_rows)

@@ -66,12 +66,12 @@ from harness.processes import (
 from harness.scenario import Event, Reference, Scenario
 from harness.system import Collector, HarnessCallError, Newest, SystemClient
 from lwr_description import JOINT_NAMES
+from saip_common.stamps import NS_PER_S, header_ns
 from saip_msgs.msg import LinkStatus, SaipState
 from saip_tools.record import node_name as record_node_name
 
 CONTROLLER = "/saip_controller"
 PERIOD_S = 0.001
-NS = 1_000_000_000
 # Time for a message to reach a subscriber on this host while the simulator waits (for a
 # setpoint: after its subscriber acknowledged it, time for the controller's callback to
 # run); DDS on localhost delivers in well under a millisecond, this is the margin for a
@@ -137,10 +137,6 @@ class RunResult:
 
 # The simulator's decimated topics, published every cycle in lockstep runs.
 EVERY_CYCLE_TOPICS = ("clock_decimation", "tool_pose_decimation", "contacts_decimation")
-
-
-def stamp_ns(msg: JointState | SaipState | LinkStatus) -> int:
-    return msg.header.stamp.sec * NS + msg.header.stamp.nanosec
 
 
 def node_args(scenario: Scenario, clock_mode: str, loop_record: Path | None = None
@@ -329,7 +325,7 @@ def _check_first_answer(states: Newest | None) -> None:
     """After the first step: the controller answered state 1, as in every other run. Its
     ~/state may also be late for this collector; then the run counts as disturbed too."""
     assert states is not None
-    first_ns = round(PERIOD_S * NS)
+    first_ns = round(PERIOD_S * NS_PER_S)
     try:
         wait_until(lambda: states.newest_stamp_ns() == first_ns,
                    "the controller's answer to state 1", ANSWER_WAIT_S, POLL_S)
@@ -427,14 +423,14 @@ class _Driver:
         timeline: list[tuple[float, Event | Reference]] = [(e.t, e) for e in scenario.events]
         timeline += [(ref.start, ref) for ref in scenario.references]
         timeline.sort(key=lambda item: item[0])
-        period_ns = round(PERIOD_S * NS)
-        end_ns = round(scenario.duration * NS)
+        period_ns = round(PERIOD_S * NS_PER_S)
+        end_ns = round(scenario.duration * NS_PER_S)
         # the simulator stops by itself one cycle before each event and at the end: in
         # lockstep no cycle runs beyond the duration, however late the runner's calls come
-        self.event_cycles = sorted([(round(t * NS) - period_ns) // period_ns
+        self.event_cycles = sorted([(round(t * NS_PER_S) - period_ns) // period_ns
                                     for t, _ in timeline] + [end_ns // period_ns])
         for t, item in timeline:
-            cycle = self._reach(round(t * NS) - period_ns, scenario, exact=True)
+            cycle = self._reach(round(t * NS_PER_S) - period_ns, scenario, exact=True)
             label = item.label or item.kind if isinstance(item, Event) else f"{item.kind} start"
             if isinstance(item, Event):
                 self._apply(item)
@@ -451,20 +447,20 @@ class _Driver:
         """Wait until the simulation has published the state at target_ns; with ``exact`` in
         lockstep, stop right there (paused). Returns the cycle reached."""
         timeout = max(60.0, 30.0 * scenario.duration)
-        period_ns = round(PERIOD_S * NS)
+        period_ns = round(PERIOD_S * NS_PER_S)
         if self.now_ns() < target_ns:
             if self.control.paused:
                 self._unpause()
-            wait_until(lambda: self.now_ns() >= target_ns, f"simulated time {target_ns / NS:g} s",
-                       timeout, POLL_S)
+            wait_until(lambda: self.now_ns() >= target_ns,
+                       f"simulated time {target_ns / NS_PER_S:g} s", timeout, POLL_S)
         states = self.states  # collected in lockstep only
         if not (exact and self.lockstep) or states is None:
             return self.now_ns() // period_ns
         self.control.paused = True  # armed by _unpause, the simulator stopped at this cycle
         time.sleep(DELIVERY_WAIT_S)  # the last states in flight land
         if self.now_ns() != target_ns:
-            raise RuntimeError(f"missed the event at {target_ns / NS:g} s (now "
-                               f"{self.now_ns() / NS:g} s)")
+            raise RuntimeError(f"missed the event at {target_ns / NS_PER_S:g} s (now "
+                               f"{self.now_ns() / NS_PER_S:g} s)")
         # Wait for the controller's ~/state of this cycle: then the event cannot reach it a
         # cycle early, and a pose event keeps this cycle's orientation. If it does not come
         # (under load), the newest state received stands in.
@@ -472,7 +468,7 @@ class _Driver:
             wait_until(lambda: states.newest_stamp_ns() >= target_ns,
                        "the controller's state", ANSWER_WAIT_S, POLL_S)
         except WaitTimeoutError:
-            print(f"runner: no ~/state of the cycle before the event at {target_ns / NS:g} s "
+            print(f"runner: no ~/state of the cycle before the event at {target_ns / NS_PER_S:g} s "
                   "received; using the newest", file=sys.stderr)
         return self.now_ns() // period_ns
 
@@ -484,7 +480,7 @@ class _Driver:
     def _unpause(self) -> None:
         """Resume the paused (lockstep) simulator, armed first to stop by itself at the next
         event's cycle: a late call can then never let it run past an event."""
-        now = self.now_ns() // round(PERIOD_S * NS)
+        now = self.now_ns() // round(PERIOD_S * NS_PER_S)
         self.control.pause_at(next((c for c in self.event_cycles if c > now), -1))
         self.control.pause(False)
 
@@ -510,7 +506,7 @@ class _Driver:
 
 
 def _stamp(t: float) -> Time:
-    return RclpyTime(nanoseconds=round(t * NS)).to_msg()
+    return RclpyTime(nanoseconds=round(t * NS_PER_S)).to_msg()
 
 
 def joints_trajectory(event: Event) -> JointTrajectory:
@@ -535,7 +531,7 @@ def reference_trajectory(ref: Reference) -> JointTrajectory:
     points = []
     for k in range(n + 1):
         r, rd, rdd = ref.at(ref.start + k * ref.period)
-        since_start = RclpyDuration(nanoseconds=round(k * ref.period * NS)).to_msg()
+        since_start = RclpyDuration(nanoseconds=round(k * ref.period * NS_PER_S)).to_msg()
         points.append(JointTrajectoryPoint(positions=r, velocities=rd, accelerations=rdd,
                                            time_from_start=since_start))
     msg.points = points
@@ -548,10 +544,10 @@ def _current_quat(states: Newest | None,
     ~/state (lockstep), or from the simulator's tool pose."""
     recent = states.snapshot() if states is not None else []
     if recent:
-        o = max(recent, key=stamp_ns).tool_pose.orientation
+        o = max(recent, key=header_ns).tool_pose.orientation
     else:
         poses = tool.snapshot()
         if not poses:
             raise HarnessCallError("no tool pose received: cannot keep the tool's orientation")
-        o = max(poses, key=stamp_ns).pose.orientation
+        o = max(poses, key=header_ns).pose.orientation
     return (o.x, o.y, o.z, o.w)

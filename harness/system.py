@@ -32,6 +32,7 @@ from std_srvs.srv import SetBool, Trigger
 from harness.processes import DEFAULT_TIMEOUT_S, RosProcess, WaitTimeoutError, wait_until
 from saip_common.cdr import header_stamp_ns
 from saip_common.hot_loop import HotSubscription
+from saip_common.stamps import header_ns
 from saip_msgs.srv import ApplyPush, SetPhantomPose
 
 BASE_FRAME = "lwr_base_link"
@@ -70,8 +71,7 @@ class Collector:
         with self._lock:
             if not self.messages:
                 return 0
-            stamp = self.messages[-1].header.stamp
-        return stamp.sec * 1_000_000_000 + stamp.nanosec
+            return header_ns(self.messages[-1])
 
 
 class Newest:
@@ -222,11 +222,14 @@ class SystemClient:
 
     def wait_for_subscription(self, topic: str, node_name: str,
                               timeout_s: float = DEFAULT_TIMEOUT_S,
-                              process: RosProcess | None = None) -> None:
+                              process: RosProcess | None = None,
+                              stale: frozenset[bytes] = frozenset()) -> None:
         """Until the graph shows ``node_name``'s subscription to ``topic`` (a graph event,
-        not a log line of the node's); with ``process``, fail as soon as that one exits."""
+        not a log line of the node's); with ``process``, fail as soon as that one exits.
+        ``stale``: endpoints not to count (`subscriptions_of`), e.g. those of a killed node of
+        the same name, which stay in the graph until its participant's lease runs out."""
         self._wait_for_endpoint(self.node.get_subscriptions_info_by_topic, topic, node_name,
-                                "subscribed to", timeout_s, process)
+                                "subscribed to", timeout_s, process, stale)
 
     def wait_for_publisher(self, topic: str, node_name: str,
                            timeout_s: float = DEFAULT_TIMEOUT_S,
@@ -234,13 +237,21 @@ class SystemClient:
         """Until the graph shows ``node_name``'s publisher of ``topic`` (as
         `wait_for_subscription`)."""
         self._wait_for_endpoint(self.node.get_publishers_info_by_topic, topic, node_name,
-                                "publishing", timeout_s, process)
+                                "publishing", timeout_s, process, frozenset())
+
+    def subscriptions_of(self, topic: str, node_name: str) -> frozenset[bytes]:
+        """The endpoint ids of ``node_name``'s subscriptions to ``topic`` in the graph now."""
+        return frozenset(bytes(info.endpoint_gid)
+                         for info in self.node.get_subscriptions_info_by_topic(topic)
+                         if info.node_name == node_name)
 
     @staticmethod
     def _wait_for_endpoint(endpoints: Callable[[str], list[Any]], topic: str, node_name: str,
-                           what: str, timeout_s: float, process: RosProcess | None) -> None:
+                           what: str, timeout_s: float, process: RosProcess | None,
+                           stale: frozenset[bytes]) -> None:
         def seen() -> bool:
-            if any(info.node_name == node_name for info in endpoints(topic)):
+            if any(info.node_name == node_name and bytes(info.endpoint_gid) not in stale
+                   for info in endpoints(topic)):
                 return True
             if process is not None and not process.running():
                 raise WaitTimeoutError(f"{process.name} exited ({process.popen.returncode}) "

@@ -108,12 +108,6 @@ def settled(collector: Collector, quiet_s: float = 0.3) -> int:
     return count
 
 
-def stamp_ns(msg: object) -> int:
-    """A message's header stamp in ns."""
-    stamp = msg.header.stamp  # type: ignore[attr-defined]
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
-
-
 def xyz(pose: object) -> tuple[float, float, float]:
     """Position of a geometry_msgs/Pose."""
     p = pose.position  # type: ignore[attr-defined]

@@ -22,7 +22,6 @@ from e2e import (
     quat,
     running_system,
     settled,
-    stamp_ns,
     xyz,
 )
 from rosproc import ProcessGroup, isolate_this_process
@@ -31,6 +30,7 @@ from harness.bags import Bag
 from harness.processes import installed_executable
 from harness.runner import recorder_node
 from harness.system import SystemClient, sleep_sim
+from saip_common.stamps import header_ns
 from saip_msgs.msg import SaipState
 
 FAR_TARGET = (-0.45, 0.6, 0.45)  # about 1 m from the start pose (0.37, 0, 0.51)
@@ -72,7 +72,7 @@ def test_e_max_change_applies_at_the_next_cycle_and_bad_values_are_refused(
     assert result.successful, result.reason
     client.sim("step")
     after = client.wait_for_messages(system.states, count + 1)[-1]
-    assert stamp_ns(after) == stamp_ns(before) + 1_000_000  # the very next cycle
+    assert header_ns(after) == header_ns(before) + 1_000_000  # the very next cycle
     assert after.e_max == 1.25
 
     (refused,) = client.set_parameters(CONTROLLER, e_max=-1.0)
@@ -90,11 +90,11 @@ def test_e_max_change_applies_at_the_next_cycle_and_bad_values_are_refused(
 def test_a_depleted_tank_isolates_its_joint(system: System) -> None:
     system.client.send_pose(FAR_TARGET, quat(system.states.snapshot()[-1].tool_pose))
     sleep_sim(system.states, 2.0)
-    velocity = {stamp_ns(j): np.array(j.velocity) for j in system.joints.snapshot()}
-    states = [s for s in system.states.snapshot() if stamp_ns(s) in velocity]
+    velocity = {header_ns(j): np.array(j.velocity) for j in system.joints.snapshot()}
+    states = [s for s in system.states.snapshot() if header_ns(s) in velocity]
     depleted = [s for s in states if s.tank_depleted[0]]
     assert len(depleted) > 500, "joint A1's small tank should run dry"
-    power = np.array([s.tau_tank[0] * velocity[stamp_ns(s)][0] for s in depleted])
+    power = np.array([s.tau_tank[0] * velocity[header_ns(s)][0] for s in depleted])
     assert power.max() <= 1e-9, f"a depleted tank delivered {power.max()} W"
     assert min(s.tank_energy[0] for s in states) > -1e-3
     assert max(abs(s.tau_tank[1]) for s in depleted) > 0.1  # the other joints still work
@@ -119,7 +119,7 @@ def test_the_bag_of_a_run_holds_every_message(system: System, tmp_path: Path) ->
     stamps: dict[str, list[int]] = {t: [] for t in topics}
     reader = Bag(bag)
     for message in reader.messages():
-        stamps[message.topic].append(stamp_ns(reader.decode(message)))
+        stamps[message.topic].append(header_ns(reader.decode(message)))
     for topic, seen in stamps.items():
         assert len(seen) > 900, f"{topic}: only {len(seen)} messages"
         assert np.all(np.diff(seen) == 1_000_000), f"{topic} misses cycles"
@@ -143,11 +143,11 @@ def test_realtime_loop_answers_pauses_steps_and_writes_its_record(tmp_path: Path
         sleep_sim(states, 0.2)
         client.sim("pause", True)
         count = settled(states)
-        last = max(stamp_ns(s) for s in states.snapshot())
+        last = max(header_ns(s) for s in states.snapshot())
         client.sim("step")
         client.wait_for_messages(states, count + 1)
         settled(states)
-        assert max(stamp_ns(s) for s in states.snapshot()) == last + 1_000_000  # one cycle
+        assert max(header_ns(s) for s in states.snapshot()) == last + 1_000_000  # one cycle
         client.sim("pause", False)
         sleep_sim(states, 0.5)
         sim.stop()

@@ -23,7 +23,6 @@ from e2e import (
     quat,
     running_system,
     settled,
-    stamp_ns,
     xyz,
 )
 from rosbags.typesys import Stores, get_typestore
@@ -32,6 +31,7 @@ from test_recorder import mcap_file, scan_mcap
 from harness.processes import WaitTimeoutError, installed_executable, wait_until
 from harness.runner import recorder_node
 from harness.system import sleep_sim
+from saip_common.stamps import header_ns
 from saip_msgs.msg import LinkStatus
 
 NODES = Path(__file__).resolve().parent / "nodes"
@@ -66,22 +66,24 @@ def test_a_killed_controller_is_braked_and_a_restarted_one_starts_from_a_fresh_s
         wait_until(lambda: system.link.snapshot()[-1].mode == LinkStatus.MODE_MONITOR,
                    "the watchdog", 60.0)
         settled(system.commands)
-        last_answered = max(stamp_ns(c) for c in system.commands.snapshot()) // 1_000_000
+        last_answered = max(header_ns(c) for c in system.commands.snapshot()) // 1_000_000
         stop = next(s for s in system.link.snapshot()
                     if s.mode == LinkStatus.MODE_MONITOR
-                    and stamp_ns(s) // 1_000_000 > last_answered)
+                    and header_ns(s) // 1_000_000 > last_answered)
         assert stop.reason == "command_timeout" and stop.braking
         assert stop.consecutive_misses == misses
         # counted on the simulator's side: a SIGKILL can land between the command's delivery
         # to the simulator and to this test's subscriber
-        answered = max(stamp_ns(s) for s in system.link.snapshot()
-                       if s.consecutive_misses == 0 and stamp_ns(s) < stamp_ns(stop))
-        assert (stamp_ns(stop) - answered) // 1_000_000 <= misses + 1
+        answered = max(header_ns(s) for s in system.link.snapshot()
+                       if s.consecutive_misses == 0 and header_ns(s) < header_ns(stop))
+        assert (header_ns(stop) - answered) // 1_000_000 <= misses + 1
 
         system.client.sim("pause", True)
         settled(system.commands)
         old = len(system.commands), len(system.states)
-        system.start_controller().wait_for_output("SAIP controller on", timeout_s=60.0)
+        killed = system.client.subscriptions_of("/joint_states", "saip_controller")
+        system.client.wait_for_subscription("/joint_states", "saip_controller", 60.0,
+                                            system.start_controller(), stale=killed)
         time.sleep(1.0)
         silent = len(system.commands) - old[0]  # running, but no state yet: no command
         system.client.sim("pause", False)
@@ -139,7 +141,8 @@ def test_a_lossy_link_shows_in_its_quality_and_brakes_the_arm_when_unacceptable(
                         start_controller=False) as system:
         relay = system.procs.start("relay", [installed_executable("saip_tools", "lossy_relay"),
                                              "--drop", "0.0", "--seed", "7"])
-        relay.wait_for_output("relaying")
+        for topic in ("/lossy/joint_states", "/torque_command"):  # both ways relayed
+            system.client.wait_for_subscription(topic, "lossy_relay", 60.0, relay)
         system.start_controller()
         system.client.wait_for_messages(system.states, 1, timeout_s=60.0)
         wait_for_command_mode(system)
@@ -255,9 +258,9 @@ def test_a_sigkilled_recorder_leaves_every_flushed_message_readable(tmp_path: Pa
         settled(system.joints)
         time.sleep(2.5)  # past the recorder's 1 s flush interval: everything is on disk
         recorder.kill()
-        published = sorted(stamp_ns(j) for j in system.joints.snapshot())
+        published = sorted(header_ns(j) for j in system.joints.snapshot())
     typestore = get_typestore(Stores.ROS2_JAZZY)
-    recorded = [stamp_ns(typestore.deserialize_cdr(d, "sensor_msgs/msg/JointState"))
+    recorded = [header_ns(typestore.deserialize_cdr(d, "sensor_msgs/msg/JointState"))
                 for d in scan_mcap(mcap_file(bag)).topic_data("/joint_states")]
     assert len(recorded) > 500
     # from its first message on, every cycle's state is there (the simulator stamps each

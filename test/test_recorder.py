@@ -43,6 +43,7 @@ from rosproc import PYTHON_M, GraphProbe, ProcessGroup, RosProcess, wait_until
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header, String
 
+from saip_common.stamps import stamp_ns
 from saip_tools.record import (
     BAG_VERSION,
     TypeResolutionError,
@@ -534,7 +535,7 @@ def test_a_1khz_stream_is_written_in_receive_order_stamped_on_arrival(tmp_path: 
     for cid, log_time, data in scan.messages:
         if cid in joint_ids:
             stamp = typestore.deserialize_cdr(data, 'sensor_msgs/msg/JointState').header.stamp
-            delays.append(log_time - (stamp.sec * 10**9 + stamp.nanosec))
+            delays.append(log_time - stamp_ns(stamp))
     assert len(delays) > 1000
     # sent to received: ~0.1 ms; a burst's take comes up to 10 ms (BURST_PERIOD_S) later
     assert np.median(delays) < 2e6, f'median {np.median(delays) / 1e6:.2f} ms after sending'
@@ -605,10 +606,9 @@ def test_a_stalled_recorder_loses_no_sample_and_no_place_on_the_timeline(
         for conn, t, data in reader.messages():
             msg = typestore.deserialize_cdr(data, conn.msgtype)
             stamp = msg.clock if conn.topic == '/clock' else msg.header.stamp
-            stamp_ns = stamp.sec * 10**9 + stamp.nanosec
-            cycles[conn.topic].append(stamp_ns // 1_000_000)
+            cycles[conn.topic].append(stamp_ns(stamp) // 1_000_000)
             if conn.topic == '/joint_states':
-                lags.append(t - stamp_ns)
+                lags.append(t - stamp_ns(stamp))
     for topic, recorded in cycles.items():
         # from the first one recorded (discovery may lose the very first) to the last: all
         assert recorded == list(range(recorded[0], STAMPED_CYCLES + 1)), (

@@ -25,7 +25,6 @@ from e2e import (
     assert_torques_safe,
     diagnostic_values,
     ros_args,
-    stamp_ns,
     xyz,
 )
 from geometry_msgs.msg import PoseStamped
@@ -37,6 +36,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from harness.processes import installed_executable, wait_until
 from harness.system import SystemClient
 from lwr_description import JOINT_NAMES, urdf_path
+from saip_common.stamps import header_ns
 from saip_msgs.msg import SaipState, TorqueCommand
 
 # Distinct values per joint, so that a reading by position instead of by name shows.
@@ -71,8 +71,8 @@ class FakeRobot:
     def answer(self, stamp: int) -> tuple[TorqueCommand, SaipState]:
         """The command and ~/state answering the state of this stamp."""
         def find() -> tuple[TorqueCommand, SaipState] | None:
-            command = next((c for c in self.commands.snapshot() if stamp_ns(c) == stamp), None)
-            state = next((s for s in self.states.snapshot() if stamp_ns(s) == stamp), None)
+            command = next((c for c in self.commands.snapshot() if header_ns(c) == stamp), None)
+            state = next((s for s in self.states.snapshot() if header_ns(s) == stamp), None)
             return (command, state) if command and state else None
         return wait_until(find, f"the answer to the state stamped {stamp} ns")
 

@@ -19,6 +19,7 @@ from harness.bags import Bag
 from harness.demo import report
 from harness.runner import RunResult, run_scenario
 from harness.scenario import ScenarioError, load_scenario, scenario_from_dict
+from saip_common.stamps import stamp_ns
 from saip_msgs.msg import SaipState
 
 SHORT = {
@@ -185,9 +186,9 @@ def test_a_lockstep_bag_plays_back_on_the_arms_timeline(lockstep_run: RunResult)
         header = getattr(reader.decode(message), "header", None)
         if header is None:
             continue
-        stamp_ns = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
-        offsets.setdefault(message.topic, []).append(record_ns - stamp_ns)
-        stamps.setdefault(message.topic, []).append(stamp_ns)
+        stamp = stamp_ns(header.stamp)
+        offsets.setdefault(message.topic, []).append(record_ns - stamp)
+        stamps.setdefault(message.topic, []).append(stamp)
     bag_start, bag_end = record_times[0], record_times[-1]
     assert {"/joint_states", "/torque_command", "/saip_controller/state",
             "/lwr_sim/link_status", "/diagnostics"} <= offsets.keys()

@@ -39,10 +39,10 @@ from saip_common.fri_protocol import FriState
 from saip_common.hot_loop import CYCLE_QOS, PUBLISH_QOS, GcPacer, HotSubscription, run_cycle_node
 from saip_common.ros import ParameterBinding
 from saip_common.schema import ParameterError
+from saip_common.stamps import NS_PER_S, stamp_ns
 from saip_msgs.msg import LinkStatus, TorqueCommand
 
 NODE_NAME = "lwr_fri"
-NS_PER_S = 1_000_000_000
 RECV_BYTES = 65536  # any UDP datagram whole, so that a wrong size is reported as it came
 WAIT_STEP_S = 0.1  # longest blocking wait before looking at the stop flag
 LOG_PERIOD_S = 1.0  # refused datagrams: one warning per reason and period
@@ -185,8 +185,8 @@ class LwrFriNode(Node):
         if accepted % p.status_decimation == 0:
             self._pub_status.publish(self._status_msg(m, sec, nanosec))
 
-    def _answer_for(self, stamp_ns: int, deadline: float) -> np.ndarray | None:
-        """The efforts of the torque_command stamped ``stamp_ns``, taken until ``deadline``
+    def _answer_for(self, wanted_ns: int, deadline: float) -> np.ndarray | None:
+        """The efforts of the torque_command stamped ``wanted_ns``, taken until ``deadline``
         (monotonic); None if none valid came."""
         a = self._answers
         while True:
@@ -200,12 +200,12 @@ class LwrFriNode(Node):
             except CdrError as exc:
                 self._reject(f"not a TorqueCommand: {exc}")
                 continue
-            stamp = msg.sec * NS_PER_S + msg.nanosec
+            stamp = stamp_ns(msg)
             if stamp == self._answered_stamp:
                 a["duplicates"] += 1
-            elif stamp < stamp_ns:
+            elif stamp < wanted_ns:
                 a["late"] += 1  # it answers a measurement already given up on
-            elif stamp > stamp_ns:
+            elif stamp > wanted_ns:
                 a["unknown_stamps"] += 1
             elif msg.name != JOINT_NAMES or len(msg.effort) != len(JOINT_NAMES):
                 self._reject(f"names {list(msg.name)}, {len(msg.effort)} efforts")

@@ -17,8 +17,7 @@ from __future__ import annotations
 from lwr_sim.fri import CycleDecision, FriLink
 from lwr_sim.sim_parameters import SimParameters
 from lwr_sim.world import JointSample, StepResult, World
-
-NS_PER_S = 1_000_000_000
+from saip_common.stamps import NS_PER_S
 
 
 def stamp_of(cycle: int, cycle_ns: int) -> tuple[int, int]:

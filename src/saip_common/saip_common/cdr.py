@@ -48,6 +48,8 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
+from saip_common.stamps import NS_PER_S
+
 # Encapsulation identifiers (DDS-XTypes 7.6.3.1.2): the first two bytes of every payload.
 CDR_LE = b"\x00\x01"
 CDR_BE = b"\x00\x00"
@@ -171,7 +173,7 @@ def header_stamp_ns(buf: bytes) -> int:
     without decoding the rest (a runner polling where the simulation is needs no more)."""
     _check_header(buf)
     sec, nanosec = _STAMP.unpack_from(buf, ORIGIN)
-    return sec * 1_000_000_000 + nanosec
+    return sec * NS_PER_S + nanosec
 
 
 def _read_arrays(buf: bytes, offset: int, arrays: int) -> list[FloatArray]:

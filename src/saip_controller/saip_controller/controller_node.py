@@ -39,6 +39,7 @@ from saip_common.cdr import (
 )
 from saip_common.hot_loop import CYCLE_QOS, PUBLISH_QOS, GcPacer, HotSubscription, run_cycle_node
 from saip_common.ros import ParameterBinding
+from saip_common.stamps import stamp_ns
 from saip_controller.core import SCHEMA, RobotModel, SaipOutput, SaipParameters, SaipTarget
 from saip_controller.core.state_cycle import StateCycle
 from saip_controller.core.trajectory import Plan
@@ -133,11 +134,11 @@ class SaipControllerNode(Node):
         except CdrError as exc:
             self._refuse(RejectedInputError("state_malformed", f"not a JointState: {exc}"))
             return
-        stamp_ns = msg.sec * 1_000_000_000 + msg.nanosec  # 1 kHz: no rclpy Time per state
-        session = self._cycle.session(stamp_ns, now, p.state_timeout)
+        stamp = stamp_ns(msg)  # 1 kHz: integer ns, no rclpy Time per state
+        session = self._cycle.session(stamp, now, p.state_timeout)
         try:
             if session.out_of_order:
-                raise RejectedInputError("state_out_of_order", f"stamp {stamp_ns} ns not newer")
+                raise RejectedInputError("state_out_of_order", f"stamp {stamp} ns not newer")
             q, qd = joint_state_arrays(msg, self._order)
         except RejectedInputError as exc:
             self._refuse(exc)
@@ -149,7 +150,7 @@ class SaipControllerNode(Node):
             self.get_logger().warning(
                 f"joint states {'resumed' if session.resumed else 'jumped'} (stamp step "
                 f"{session.stamp_step_ns * 1e-9:.3f} s): {then}")
-        result = self._cycle.step(session, stamp_ns, now, q, qd, p)
+        result = self._cycle.step(session, stamp, now, q, qd, p)
         out, target = result.output, result.target
         self._pub_command.publish(self._command_encoder.encode(msg.sec, msg.nanosec,
                                                                out.tau_applied))

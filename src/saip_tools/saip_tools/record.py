@@ -105,6 +105,8 @@ from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosgraph_msgs.msg import Clock
 
+from saip_common.stamps import NS_PER_S, stamp_ns
+
 if TYPE_CHECKING:
     from collections.abc import Sequence
 
@@ -227,7 +229,7 @@ def adapted_qos(offers: Sequence[QoSProfile]) -> QoSProfile:
 
 def qos_time(duration: Duration) -> QosTime:
     """rclpy Duration -> (sec, nsec); infinite stays RMW_DURATION_INFINITE."""
-    sec, nsec = divmod(duration.nanoseconds, 10**9)
+    sec, nsec = divmod(duration.nanoseconds, NS_PER_S)
     return QosTime(sec, nsec)
 
 
@@ -378,7 +380,7 @@ class SimClock:
         """One serialized rosgraph_msgs/Clock received at received_ns (system clock)."""
         clock = deserialize_message(data, Clock).clock
         self._received_ns.append(received_ns)
-        self._sim_ns.append(clock.sec * 1_000_000_000 + clock.nanosec)
+        self._sim_ns.append(stamp_ns(clock))
 
     def at(self, received_ns: int) -> int:
         """Simulated time of the last sample received up to received_ns; 0 before any (as a

@@ -26,13 +26,14 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from saip_common.stamps import NS_PER_S
+
 from .errors import SaipError
 from .feedforward import JointReference
 from .robot_model import JointLimits, RobotModel
 from .saip_step import SaipTarget
 from .screw import FloatArray
 
-NS = 1_000_000_000
 # Instants per segment (besides the points) at which positions and speeds are checked
 # against the joint limits: a cubic or quintic can overshoot between its points.
 CHECK_SAMPLES = 32
@@ -266,7 +267,7 @@ class _Joint:
                  anchor: tuple[FloatArray, FloatArray, FloatArray], model: RobotModel
                  ) -> None:
         self.plan, self.start_ns, self.model = plan, start_ns, model
-        first = (t_ns - start_ns) / NS  # activation, in the plan's time
+        first = (t_ns - start_ns) / NS_PER_S  # activation, in the plan's time
         self.approach: _Segments | None = None
         if plan.times[0] > first:  # from the desired (or measured) state to point 0
             self.approach = _segments(
@@ -281,7 +282,7 @@ class _Joint:
 
     def sample(self, t_ns: int, hold_s: float) -> SaipTarget:
         """The target at t_ns; ``hold_s``: see `TargetFollower.target`."""
-        t = (t_ns - self.start_ns) / NS
+        t = (t_ns - self.start_ns) / NS_PER_S
         plan = self.plan
         if t >= plan.duration:
             stale = hold_s > 0.0 and t - plan.duration > hold_s
@@ -305,14 +306,14 @@ class _Pose:
     def __init__(self, plan: PoseTrajectoryPlan, start_ns: int, t_ns: int,
                  anchor: FloatArray) -> None:
         self.plan, self.start_ns = plan, start_ns
-        self.first = (t_ns - start_ns) / NS
+        self.first = (t_ns - start_ns) / NS_PER_S
         self.anchor = pin.SE3(np.array(anchor))
         self.approach = pin.log6(self.anchor.actInv(plan.poses[0]))
         self._hold = SaipTarget.from_kinematics(plan.poses[-1].homogeneous)
 
     def sample(self, t_ns: int, hold_s: float = 0.0) -> SaipTarget:
         """The target at t_ns (``hold_s`` unused: a pose has no feedforward to drop)."""
-        t = (t_ns - self.start_ns) / NS
+        t = (t_ns - self.start_ns) / NS_PER_S
         plan = self.plan
         if t >= plan.times[-1]:
             target = self._hold
