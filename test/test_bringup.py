@@ -5,7 +5,9 @@ importable) and the README's commands without launch_ros are the generated ones.
 from __future__ import annotations
 
 import importlib.util
+import itertools
 import os
+import shlex
 from pathlib import Path
 
 import pytest
@@ -120,14 +122,34 @@ def test_each_launch_description_loads_and_starts_the_demo_set(name: str, tmp_pa
     assert [s.text for s in profile.name] == [PROFILES_VARIABLE]
     assert [s.text for s in profile.value] == [fastdds_profile(os.environ, share)]
     actions = started(description)
-    assert [(n.node_package, n.node_executable) for n in actions if isinstance(n, Node)] == [
+    nodes = [n for n in actions if isinstance(n, Node)]
+    assert [(n.node_package, n.node_executable) for n in nodes] == [
         ("lwr_sim", "lwr_sim"), ("saip_controller", "saip_controller")]
+    expected = demo_set(share / "config" / "demo.yaml", share)
+    for node, params in zip(nodes, (expected.sim, expected.controller), strict=True):
+        assert _launched_parameters(node, context) == params, node.node_executable
     recorders = [a for a in actions if isinstance(a, ExecuteProcess) and not isinstance(a, Node)]
     if name == "sim_controller.launch.py":
         assert recorders == []
     else:
         (recorder,) = recorders
         recorder.prepare(context)  # performs the command's substitutions
-        topics = demo_set(share / "config" / "demo.yaml", share).topics
-        assert recorder.process_description.final_cmd == [
-            "ros2", "bag", "record", "-s", "mcap", "-o", str(tmp_path / "bag"), *topics]
+        assert recorder.process_description.final_cmd == shlex.split(
+            commands(expected, str(tmp_path / "bag"))[-1])  # the README's command line
+
+
+def _launched_parameters(node: object, context: object) -> dict[str, object]:
+    """The parameters a launch_ros Node passes: its substitutions performed (launch_ros'
+    own step before starting the process), each --params-file it writes read back."""
+    from launch.substitutions import TextSubstitution  # noqa: PLC0415 - only where installed
+
+    node._perform_substitutions(context)  # type: ignore[attr-defined]
+    cmd = ["".join(s.text for s in part)  # the literal arguments; the executable is not one
+           if all(isinstance(s, TextSubstitution) for s in part) else None
+           for part in node.cmd]  # type: ignore[attr-defined]
+    params: dict[str, object] = {}
+    for flag, value in itertools.pairwise(cmd):
+        if flag == "--params-file":
+            for entry in yaml.safe_load(Path(value).read_text()).values():
+                params.update(entry["ros__parameters"])
+    return params
