@@ -37,6 +37,7 @@ from saip_common import fri_protocol as fri
 from saip_common.cdr import CdrError, JointStateEncoder, TorqueCommandDecoder
 from saip_common.fri_protocol import FriState
 from saip_common.hot_loop import CYCLE_QOS, PUBLISH_QOS, GcPacer, HotSubscription, run_cycle_node
+from saip_common.percentiles import nearest_rank
 from saip_common.ros import ParameterBinding
 from saip_common.schema import ParameterError
 from saip_common.stamps import NS_PER_S, stamp_ns
@@ -246,7 +247,7 @@ class LwrFriNode(Node):
     def _status_msg(self, m: Measurement, sec: int, nanosec: int) -> LinkStatus:
         a = self._answers
         turnaround = np.asarray(self._turnaround) if self._turnaround else np.zeros(1)
-        p50, p99 = np.percentile(turnaround, [50.0, 99.0])
+        p50, p99 = nearest_rank(turnaround, (50.0, 99.0))
         msg = LinkStatus(
             mode=(LinkStatus.MODE_COMMAND if m.state is FriState.COMMAND
                   else LinkStatus.MODE_MONITOR),
@@ -256,8 +257,8 @@ class LwrFriNode(Node):
             consecutive_misses=a["consecutive_unanswered"], total_misses=m.miss_counter,
             late=a["late"], duplicates=a["duplicates"], unknown_stamps=a["unknown_stamps"],
             rejected=a["rejected"], faults=a["faults"], answer_rate=m.answer_rate,
-            miss_rate=m.miss_rate, latency_mean=m.latency, latency_p50=float(p50),
-            latency_p99=float(p99), latency_max=float(turnaround.max()), jitter=m.jitter)
+            miss_rate=m.miss_rate, latency_mean=m.latency, latency_p50=p50,
+            latency_p99=p99, latency_max=float(turnaround.max()), jitter=m.jitter)
         msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
         msg.header.frame_id = BASE_FRAME
         return msg

@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 
 from lwr_sim.sim_parameters import SimParameters
 from saip_common.fri_protocol import FriQuality as Quality  # friComm.h's FRI_QUALITY
+from saip_common.percentiles import nearest_rank
 
 
 class Mode(IntEnum):
@@ -359,7 +360,7 @@ class FriLink:
         """Statistics of the last ``quality_window`` cycles and the running counters."""
         latencies = self._window.finite_latencies()
         if latencies.size:
-            p50, p99 = (float(v) for v in np.percentile(latencies, [50.0, 99.0]))
+            p50, p99 = nearest_rank(latencies, (50.0, 99.0))
             lat_max = float(latencies.max())
         else:
             p50 = p99 = lat_max = math.inf

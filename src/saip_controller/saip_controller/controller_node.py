@@ -108,6 +108,7 @@ class SaipControllerNode(Node):
 
     def run(self) -> None:
         """Answer states until shutdown; diagnostics between two states. Main thread."""
+        self._warm_up()
         gc_pacer = GcPacer()
         try:
             while self.context.ok():
@@ -119,6 +120,23 @@ class SaipControllerNode(Node):
                     self._report()
         finally:
             gc_pacer.stop()
+
+    def _warm_up(self) -> None:
+        """One step and one report on scratch copies, before the first state.
+
+        Why: under ``lock_memory`` every page is faulted in when first allocated, and the first
+        step allocates OpenBLAS's buffers (13 ms here); the first percentile used to import
+        numpy.ma (11 ms, `saip_common.percentiles`). On the first state, that left a gap the
+        controller took for a resumed stream (a warning at every start); on the first report,
+        one second in, it cost eleven states and command mode."""
+        scratch = StateCycle(self._model, self._params.current)
+        q = np.zeros(self._model.nv)
+        session = scratch.session(0, time.monotonic(), self._params.current.state_timeout)
+        out = scratch.step(session, 0, time.monotonic(), q, q, self._params.current).output
+        self._command_encoder.encode(0, 0, out.tau_applied)
+        stats = LoopStatistics(self.get_name())
+        stats.cycle(out, 0.0)
+        stats.report(1.0, 0.0, self._params.current.state_timeout)
 
     def destroy_node(self) -> None:
         """Release the hot subscription's wait set, then the node."""

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
+from saip_common.percentiles import nearest_rank
 from saip_controller.core import SaipOutput
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
@@ -124,7 +125,7 @@ class LoopStatistics:
               ) -> DiagnosticStatus:
         rate = self.cycles / window_s if window_s > 0 else 0.0
         kept = self.compute_s[: min(self.cycles, WINDOW_CAPACITY)] * 1e6
-        p50, p99, worst = (np.percentile(kept, [50, 99, 100]) if kept.size else (0.0,) * 3)
+        p50, p99, worst = nearest_rank(kept, (50, 99, 100)) if kept.size else (0.0,) * 3
         values = {"rate_hz": f"{rate:.1f}", "compute_p50_us": f"{p50:.1f}",
                   "compute_p99_us": f"{p99:.1f}", "compute_max_us": f"{worst:.1f}",
                   "state_age_s": "never" if state_age_s is None else f"{state_age_s:.4f}",
