@@ -17,7 +17,12 @@ Four runs, one after the other, each in its own processes and ROS domain:
 3. ``inprocess``: world + SAIP step in one process, no middleware;
 4. ``baseline``: the naive rclpy ping/pong loop (harness.bench_loops);
 5. ``offline``: the demo scenario through the offline runner (`harness.offline`, what the
-   experiments' sweeps use): simulated seconds per wall second.
+   experiments' sweeps use): simulated seconds per wall second;
+6. ``by_hand``: the README's "Running the nodes by hand", both nodes started at once from their
+   parameter files, nothing else: when the link first enters COMMAND after the start, and how
+   often it falls back to MONITOR (issue #12: within 2 s, then held). The system run above
+   starts the controller and the recorder before the simulator, so it would not show a stall
+   of the first seconds.
 
 CPU share, CPU per cycle and RSS of every process are sampled from /proc once a second. The loop
 ends apply their own real-time parameters (``thread_priority`` 50 unless ``--no-rt``,
@@ -72,7 +77,7 @@ from lwr_sim.loop_record import LoopRecord
 from lwr_sim.sim_parameters import SimParameters
 from lwr_sim.world import read_joint_limits
 from saip_common.cdr import header_stamp_ns
-from saip_msgs.msg import SaipState
+from saip_msgs.msg import LinkStatus, SaipState
 
 ROOT = Path(__file__).resolve().parents[1]
 CIRCLE_RADIUS_M = 0.05
@@ -82,7 +87,8 @@ SETPOINT_PERIOD_S = 0.1
 # the same bench; the CPU of the three processes together, in % of one CPU.
 TARGETS = {"command_mode_fraction": 0.999, "state_rate_hz": 999.5, "late_fraction": 0.002,
            "latency_p50_us": 250.0, "latency_p99_us": 700.0, "floor_ratio": 2.5,
-           "cpu_percent_total": 100.0, "rss_growth_mb": 5.0}
+           "cpu_percent_total": 100.0, "rss_growth_mb": 5.0,
+           "by_hand_command_after_start_s": 2.0, "by_hand_drops": 0}
 CLK_TCK = os.sysconf("SC_CLK_TCK")
 CYCLE_NS = 1_000_000
 BAG_TOPICS = ("/joint_states", "/torque_command", "/saip_controller/state")
@@ -288,6 +294,41 @@ def run_system(out: Path, duration_s: float, rt: bool, record_all: bool,
     return result
 
 
+def run_by_hand(out: Path, duration_s: float) -> dict[str, object]:
+    """Both nodes as the README starts them by hand (their parameter files, the controller on
+    the simulator's clock), at once, for duration_s; the link status as it arrives."""
+    out = out / "by_hand"
+    (out / "logs").mkdir(parents=True, exist_ok=True)
+    record_file = out / "sim_record.json"
+    record_file.unlink(missing_ok=True)
+    os.environ.update(ros_env(101 + (os.getpid() + 50) % 100))
+    with ProcessGroup(out / "logs", os.environ) as procs, SystemClient("bench_by_hand") as client:
+        status = client.collect(LinkStatus, "/lwr_sim/link_status")
+        started = time.monotonic()
+        sim = procs.start("lwr_sim", [installed_executable("lwr_sim"), "--ros-args",
+                                      "--params-file", str(ROOT / "config" / "lwr_sim.yaml"),
+                                      "-p", f"loop_record_file:={record_file}"])
+        procs.start("saip_controller", [installed_executable("saip_controller"), "--ros-args",
+                                        "--params-file",
+                                        str(ROOT / "config" / "saip_controller.yaml"),
+                                        "-p", "use_sim_time:=true"])
+        entered: float | None = None
+        seen = 0
+        while time.monotonic() - started < duration_s:
+            new = status.snapshot()[seen:]
+            seen += len(new)
+            if entered is None and any(s.mode == LinkStatus.MODE_COMMAND for s in new):
+                entered = time.monotonic() - started
+            time.sleep(0.01)
+        sim.stop()
+        last = status.snapshot()[-1:]
+    record = json.loads(record_file.read_text())
+    return {"duration_s": duration_s, "command_after_start_s": entered,
+            "drops": last[0].faults if last else None,
+            "command_mode_fraction": record["command_mode_fraction"],
+            "late_fraction": record["total_misses"] / record["cycles"]}
+
+
 def run_floor(out: Path, duration_s: float, rt: bool, cpus: tuple[int, int]) -> dict[str, object]:
     """The floor: the raw, hot-wait-set ping-pong of two rclpy processes, placed as the loop."""
     path = out / "floor.json"
@@ -429,6 +470,12 @@ def verdict(result: dict) -> dict[str, bool]:
         floor = result["floor"]["latency_us"]
         met["latency_p50_vs_floor"] = lat["p50"] <= t["floor_ratio"] * floor["p50"]
         met["latency_p99_vs_floor"] = lat["p99"] <= t["floor_ratio"] * floor["p99"]
+    if "by_hand" in result:
+        by_hand = result["by_hand"]
+        met["by_hand_command_within_2s"] = (by_hand["command_after_start_s"] is not None and
+                                            by_hand["command_after_start_s"]
+                                            <= t["by_hand_command_after_start_s"])
+        met["by_hand_held"] = by_hand["drops"] == t["by_hand_drops"]
     return met
 
 
@@ -463,6 +510,8 @@ def main() -> None:
     parser.add_argument("--recorder-cpu", type=int, default=-1 if RECORDER_CPU is None
                         else RECORDER_CPU, help="-1: any")
     parser.add_argument("--floor-duration", type=float, default=20.0)
+    parser.add_argument("--by-hand-duration", type=float, default=15.0,
+                        help="the README's by-hand start [s]; 0: not run")
     parser.add_argument("--link", nargs="+", choices=LINKS, default=["dds"],
                         help="the loop's link; several: one system run each, side by side")
     parser.add_argument("--node-param", action="append", default=[], metavar="NAME:=VALUE",
@@ -497,6 +546,8 @@ def main() -> None:
         result["inprocess"] = run_inprocess(out, args.inprocess_duration, rt)
         result["baseline"] = run_baseline(out, args.baseline_duration)
         result["offline"] = run_offline_demo()
+        if args.by_hand_duration > 0:
+            result["by_hand"] = run_by_hand(out, args.by_hand_duration)
     result["targets"] = TARGETS
     result["met"] = verdict(result)
     result["load_average"] = os.getloadavg()
