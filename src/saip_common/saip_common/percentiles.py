@@ -3,7 +3,7 @@
 Why not ``np.percentile``: its first call imports ``numpy.ma`` (11-16 ms on the project's
 2-core machine). The controller called it first in its loop, one second after start, for its
 first /diagnostics report: eleven states went unanswered and the link fell to MONITOR, at every
-start (docs/performance.md). Each later call still costs 150-220 µs, against 15 µs for the
+start (docs/performance.md). Each later call still costs 150-220 µs, against 14 µs for the
 partition below. ROS-free.
 """
 
