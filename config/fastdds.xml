@@ -14,14 +14,10 @@ The rest is the default: shared memory on this host (512 KiB segments; 4 MiB mad
 loop no better and, in 4 of 4 A/B pairs, its late cycles more), UDPv4 for discovery and
 other hosts.
 
-Each participant announces itself every second instead of Fast DDS' 3 s. A process that
-starts beside running ones was otherwise often matched with them only at their next
-announcement: of 18 starts measured, 7 took 1.4-2.9 s to get a first message, the others
-0.18-0.91 s; with 1 s, 0.19-0.88 s in 12 of 12. Every `ros2` command, tool and test process
-starts that way. 250 ms would match within 0.8 s, but costs every participant about 0.5 % of a
-CPU more (measured: five idle participants), in events of roughly 250 µs (estimated: that CPU
-over the announcements each receives) on its threads, the loop nodes' SCHED_FIFO ones
-included; 1 s costs 0.07 % more.
+Participants announce themselves at Fast DDS' default period (3 s). A shorter one (1 s) matched
+processes started beside running ones faster (0.2-0.9 s instead of up to 2.9 s), but under
+SCHED_FIFO the simulator's state publish then blocked for 334 ms at its first periodic
+announcement, in most starts (docs/performance.md, "Discovery").
 
 Every process of a system should use the same profile: a port keeps the capacity of the
 process that created it, also after that process was killed (`fastdds shm clean` removes
@@ -46,14 +42,6 @@ such leftovers; the harness runs it before each system it starts).
         <transport_id>saip_udp</transport_id>
       </userTransports>
       <useBuiltinTransports>false</useBuiltinTransports>
-      <builtin>
-        <discovery_config>
-          <leaseAnnouncement>
-            <sec>1</sec>
-            <nanosec>0</nanosec>
-          </leaseAnnouncement>
-        </discovery_config>
-      </builtin>
     </rtps>
   </participant>
 </profiles>

@@ -19,7 +19,10 @@ drifts):
    previous command is held (or the arm brakes);
 4. ``World.advance`` steps the physics one cycle with that torque, so the next state is
    ready before its slot: an answer closes its cycle at once (realtime), and the time left
-   to the deadline is spent taking any repeated or late answers, which are counted.
+   to the deadline is spent taking any repeated or late answers, which are counted. The full
+   observation the next state's observers' topics need (`World.observe`, when one is due or
+   something touches) is taken right after the advance, in that idle time, not while the
+   answer is awaited.
 
 Closing early changes when the physics is computed, not what: the torque over a simulated
 cycle is the same (the answer, or the held one at the deadline), and the state goes out at
@@ -173,6 +176,7 @@ class LwrSimNode(Node):
     def _reset_link(self, result: StepResult) -> None:
         self._sim = SimCycle(self._world, self._params.current, result)
         self._contacts = PeakWindow()
+        self._observation = self._observe_if_needed()
         self.record = LoopRecord(self._params.current.cycle_time)
         self._record_base: dict[str, int] | None = None  # link counters when recording began
 
@@ -237,6 +241,7 @@ class LwrSimNode(Node):
         """Close the cycle and step the physics with the torque the link decides (`SimCycle`)."""
         with self._lock:
             decision = self._sim.close(self._link_time())
+            self._observation = self._observe_if_needed()
         if self._record_base is None and decision.answered:
             self._record_base = self._counters()  # the loop is closed: measure from here
         if self._record_base is not None and not self.lockstep:
@@ -285,6 +290,21 @@ class LwrSimNode(Node):
             self.record.state_sent(now)
         self._publish_observers()
 
+    def _observe_if_needed(self) -> StepResult | None:
+        """The full observation of the state about to go out, if one of its observers' topics
+        needs it (call with the lock held, once the world has advanced).
+
+        Taken as soon as the cycle closes, not with the state: the time until the next slot is
+        idle, where after the state it delayed the simulator's take of the answer (on the
+        contacts' cycle of each window, 90 µs on the mean latency; in contact, every cycle:
+        docs/performance.md). The world does not change in between, but for a service call."""
+        cycle = self._sim.cycle
+        p = self._params.current
+        if (_due(cycle, p.tool_pose_decimation, 2) or _due(cycle, p.contacts_decimation, 3)
+                or (p.contacts_decimation and self._world.in_contact)):
+            return self._world.observe()
+        return None
+
     def _publish_observers(self) -> None:
         """The observers' topics of this cycle, right after its state, each at its own
         decimation; the contact topics carry their window's peak cycle (`PeakWindow`)."""
@@ -292,19 +312,14 @@ class LwrSimNode(Node):
         p = self._params.current
         if _due(cycle, p.status_decimation, 0):
             self._pub_status.publish(self._status_msg(self._stamp_msg()))
-        pose_due = _due(cycle, p.tool_pose_decimation, 2)
-        contacts_due = _due(cycle, p.contacts_decimation, 3)
-        r: StepResult | None = None
-        if pose_due or contacts_due or (p.contacts_decimation and self._world.in_contact):
-            with self._lock:  # the full observation only when a topic needs it
-                r = self._world.observe()
+        r, self._observation = self._observation, None
         if r is None:
             return
-        if pose_due:
+        if _due(cycle, p.tool_pose_decimation, 2):
             self._pub_pose.publish(_pose_msg(self._stamp_msg(), r))
         if p.contacts_decimation:
             self._contacts.offer(cycle, r)
-            if contacts_due:
+            if _due(cycle, p.contacts_decimation, 3):
                 peak_cycle, peak = self._contacts.take() or (cycle, r)
                 sec, nanosec = stamp_of(peak_cycle, self._sim.cycle_ns)
                 self._publish_contacts(Time(sec=sec, nanosec=nanosec), peak)
