@@ -77,7 +77,7 @@ from lwr_sim.loop_record import LoopRecord
 from lwr_sim.sim_parameters import SimParameters
 from lwr_sim.world import read_joint_limits
 from saip_common.cdr import header_stamp_ns
-from saip_msgs.msg import LinkStatus, SaipState
+from saip_msgs.msg import SaipState
 
 ROOT = Path(__file__).resolve().parents[1]
 CIRCLE_RADIUS_M = 0.05
@@ -296,14 +296,16 @@ def run_system(out: Path, duration_s: float, rt: bool, record_all: bool,
 
 def run_by_hand(out: Path, duration_s: float) -> dict[str, object]:
     """Both nodes as the README starts them by hand (their parameter files, the controller on
-    the simulator's clock), at once, for duration_s; the link status as it arrives."""
+    the simulator's clock), at once, for duration_s. When the link first entered COMMAND comes
+    from the simulator's record, on the monotonic clock both processes share, so no observer's
+    discovery delays it; drops are the link's faults (COMMAND -> MONITOR) after its first
+    answer."""
     out = out / "by_hand"
     (out / "logs").mkdir(parents=True, exist_ok=True)
     record_file = out / "sim_record.json"
     record_file.unlink(missing_ok=True)
     os.environ.update(ros_env(101 + (os.getpid() + 50) % 100))
-    with ProcessGroup(out / "logs", os.environ) as procs, SystemClient("bench_by_hand") as client:
-        status = client.collect(LinkStatus, "/lwr_sim/link_status")
+    with ProcessGroup(out / "logs", os.environ) as procs:
         started = time.monotonic()
         sim = procs.start("lwr_sim", [installed_executable("lwr_sim"), "--ros-args",
                                       "--params-file", str(ROOT / "config" / "lwr_sim.yaml"),
@@ -312,19 +314,13 @@ def run_by_hand(out: Path, duration_s: float) -> dict[str, object]:
                                         "--params-file",
                                         str(ROOT / "config" / "saip_controller.yaml"),
                                         "-p", "use_sim_time:=true"])
-        entered: float | None = None
-        seen = 0
-        while time.monotonic() - started < duration_s:
-            new = status.snapshot()[seen:]
-            seen += len(new)
-            if entered is None and any(s.mode == LinkStatus.MODE_COMMAND for s in new):
-                entered = time.monotonic() - started
-            time.sleep(0.01)
+        time.sleep(duration_s)
         sim.stop()
-        last = status.snapshot()[-1:]
     record = json.loads(record_file.read_text())
-    return {"duration_s": duration_s, "command_after_start_s": entered,
-            "drops": last[0].faults if last else None,
+    entered = record["first_command_clock_s"]
+    return {"duration_s": duration_s,
+            "command_after_start_s": None if entered is None else entered - started,
+            "drops": record["faults"],
             "command_mode_fraction": record["command_mode_fraction"],
             "late_fraction": record["total_misses"] / record["cycles"]}
 

@@ -120,6 +120,9 @@ class LoopRecord:
             "cycles_since_command": self.cycles_since_command,
             "first_command_after_s": (None if self.first_command_s is None or self._first is None
                                       else self.first_command_s - self._first),
+            # the same entry on the caller's clock (the node's: time.monotonic), so that another
+            # process can time it from when it started the node (make bench's by_hand)
+            "first_command_clock_s": self.first_command_s,
             "latency": self.latency.to_dict(), "period": self.period.to_dict(),
             "seconds": {"t_s": [s[0] for s in self.seconds],
                         "period_jitter_max_us": [s[1] for s in self.seconds],

@@ -150,7 +150,7 @@ class LwrSimNode(Node):
             s = self._sim.link.status()
         return {"cycles": s.cycles, "answered": s.answered, "total_misses": s.total_misses,
                 "late": s.late, "duplicates": s.duplicates, "rejected": s.rejected,
-                "unknown_stamps": s.unknown_stamps}
+                "unknown_stamps": s.unknown_stamps, "faults": s.faults}
 
     def write_record(self) -> None:
         """Write the run's record (from the first answered cycle on) if ``loop_record_file``."""

@@ -53,3 +53,4 @@ def test_command_mode_fraction_counts_from_the_first_entry() -> None:
         record.cycle_closed(in_command, k * 1e-3)
     assert record.cycles_since_command == 10
     assert record.command_mode_fraction == 0.8
+    assert record.first_command_s == 5e-3  # the entry, on the clock the cycles came with
