@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 from hypothesis import given
@@ -18,13 +16,15 @@ PERCENTS = st.lists(st.floats(0.01, 100.0), min_size=1, max_size=4)
 
 
 @given(WINDOWS, PERCENTS)
-def test_each_is_the_value_at_its_rank_of_the_sorted_window(values: np.ndarray,
-                                                            percents: list[float]) -> None:
-    ordered = np.sort(values)
+def test_each_is_the_smallest_value_with_p_percent_at_or_below_it(values: np.ndarray,
+                                                                  percents: list[float]) -> None:
+    """The definition itself, not the rank formula the implementation uses."""
     got = nearest_rank(values, percents)
     for p, v in zip(percents, got, strict=True):
-        assert v == ordered[max(math.ceil(p / 100.0 * values.size), 1) - 1]
+        assert v in values
         assert np.count_nonzero(values <= v) >= p / 100.0 * values.size  # p % at or below
+        smaller = values[values < v]
+        assert all(np.count_nonzero(values <= u) < p / 100.0 * values.size for u in smaller)
 
 
 @given(WINDOWS)
