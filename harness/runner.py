@@ -118,6 +118,7 @@ class LinkNotReadyError(RuntimeError):
 QUALITY_NAMES = {LinkStatus.QUALITY_UNACCEPTABLE: "UNACCEPTABLE", LinkStatus.QUALITY_BAD: "BAD",
                  LinkStatus.QUALITY_OK: "OK", LinkStatus.QUALITY_PERFECT: "PERFECT"}
 COMMAND_MODE_WAIT_S = 60.0
+TOOL_POSE_WAIT_S = 30.0
 
 
 @dataclass
@@ -266,6 +267,11 @@ def _run_once(scenario: Scenario, out_dir: Path, clock_mode: str, install: Path 
             wait_until(in_command, "the FRI link in command mode", COMMAND_MODE_WAIT_S)
         except WaitTimeoutError:
             raise LinkNotReadyError(status.snapshot()[-1:]) from None
+        if states is None and any(e.kind == "pose" and "quat_xyzw" not in e.data
+                                  for e in scenario.events):
+            # a pose event keeps the tool's orientation, read from this topic: its reader
+            # can match after the link is in command mode (CI: none 0.5 s after it)
+            wait_until(lambda: len(tool) > 0, "the simulator's tool pose", TOOL_POSE_WAIT_S)
         on_progress(f"[{scenario.name}] {clock_mode}: link in command mode, running "
                     f"{scenario.duration:g} s")
         event_cycles = driver.run(scenario, on_progress)
