@@ -19,6 +19,13 @@ processes started beside running ones faster (0.2-0.9 s instead of up to 2.9 s),
 SCHED_FIFO the simulator's state publish then blocked for 334 ms at its first periodic
 announcement, in most starts (docs/performance.md, "Discovery").
 
+The setpoint topics' writers send a heartbeat every 50 ms instead of every 3 s (the profiles
+named after the topics, which rmw_fastrtps looks up for each publisher). A reliable reader
+acknowledges only in answer to a heartbeat, so a publisher that waits for its setpoint to be
+acknowledged (the lockstep runner, before it resumes the paused simulator; saip_tools
+send_pose) waited up to 3 s for each. The 1 kHz topics keep the default: a 20 s `make bench`
+A/B with every writer at 50 ms was no better and perhaps worse (docs/performance.md).
+
 Every process of a system should use the same profile: a port keeps the capacity of the
 process that created it, also after that process was killed (`fastdds shm clean` removes
 such leftovers; the harness runs it before each system it starts).
@@ -44,4 +51,28 @@ such leftovers; the harness runs it before each system it starts).
       <useBuiltinTransports>false</useBuiltinTransports>
     </rtps>
   </participant>
+  <data_writer profile_name="/saip_controller/target_pose">
+    <times>
+      <heartbeatPeriod>
+        <sec>0</sec>
+        <nanosec>50000000</nanosec>
+      </heartbeatPeriod>
+    </times>
+  </data_writer>
+  <data_writer profile_name="/saip_controller/target_joints">
+    <times>
+      <heartbeatPeriod>
+        <sec>0</sec>
+        <nanosec>50000000</nanosec>
+      </heartbeatPeriod>
+    </times>
+  </data_writer>
+  <data_writer profile_name="/saip_controller/target_path">
+    <times>
+      <heartbeatPeriod>
+        <sec>0</sec>
+        <nanosec>50000000</nanosec>
+      </heartbeatPeriod>
+    </times>
+  </data_writer>
 </profiles>

@@ -22,7 +22,10 @@ publishes it on ``/clock``; the controller, this runner's client node and the re
 with ``use_sim_time`` (the recorder's ``--use-sim-time``), so ``/diagnostics``, the setpoints
 and the bag's record timestamps are on the arm's timeline too, in both clock modes (in real
 time the simulated time follows the wall clock from 0). ``wall_time_bag`` keeps the bag's
-record timestamps on the system clock instead. DDS discovery stays on this host unless the
+record timestamps on the system clock instead. ``/clock`` goes out every 10th cycle in both
+modes (lwr_sim's default ``clock_decimation``), so those timestamps resolve 10 ms: every cycle
+cost a lockstep run a quarter of its speed (the controller's and this client's executors take
+each ``/clock`` in Python; docs/performance.md). DDS discovery stays on this host unless the
 caller set ``ROS_AUTOMATIC_DISCOVERY_RANGE``, and on config/fastdds.xml's transport unless the
 caller named another profile (`apply_workspace_dds_defaults`).
 """
@@ -136,8 +139,9 @@ class RunResult:
     link: str = "dds"
 
 
-# The simulator's decimated topics, published every cycle in lockstep runs.
-EVERY_CYCLE_TOPICS = ("clock_decimation", "tool_pose_decimation", "contacts_decimation")
+# The simulator's decimated topics that lockstep runs publish every cycle: the offline runner
+# records them (`harness.offline`). Not /clock: no result reads it (module docstring).
+EVERY_CYCLE_TOPICS = ("tool_pose_decimation", "contacts_decimation")
 
 
 def node_args(scenario: Scenario, clock_mode: str, loop_record: Path | None = None
@@ -149,7 +153,7 @@ def node_args(scenario: Scenario, clock_mode: str, loop_record: Path | None = No
         sim_args += ["-p", f"loop_record_file:={loop_record}"]
     # lwr_sim is the clock's source; the controller stamps /diagnostics on it
     controller_args = [*scenario.ros_args("saip_controller"), "-p", "use_sim_time:=true"]
-    if clock_mode == "lockstep":  # every cycle of every topic, as the offline runner records
+    if clock_mode == "lockstep":  # every cycle of what the offline runner records
         sim_args += [arg for name in EVERY_CYCLE_TOPICS if name not in scenario.sim
                      for arg in ("-p", f"{name}:=1")]
         # Paused by itself once state 0 is out, before anyone listens: no cycle runs before

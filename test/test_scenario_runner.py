@@ -19,6 +19,7 @@ from harness.bags import Bag
 from harness.demo import report
 from harness.runner import RunResult, run_scenario
 from harness.scenario import ScenarioError, load_scenario, scenario_from_dict
+from lwr_sim.sim_parameters import SimParameters
 from saip_common.stamps import stamp_ns
 from saip_msgs.msg import SaipState
 
@@ -157,10 +158,12 @@ def test_a_lockstep_run_with_a_moving_reference_and_contact_reproduces_bit_for_b
 
 
 CYCLE_NS = 1_000_000
-# The recorder's clock is the last /clock it received: lwr_sim publishes a cycle's state just
-# before its /clock, so a state is recorded one cycle early; an answer can arrive after the
-# next cycle's /clock. A few cycles either way is the arm's timeline; wall time is 1.8e9 s off.
-RECORD_SLACK_NS = 5 * CYCLE_NS
+# The recorder's clock is the last /clock it received, which lwr_sim publishes every 10th
+# cycle (its default clock_decimation), just after that cycle's state: a message is recorded
+# up to 10 cycles before its stamp; an answer can arrive after the next /clock. A few cycles
+# beyond that either way is the arm's timeline; wall time is 1.8e9 s off.
+CLOCK_DECIMATION = SimParameters().clock_decimation
+RECORD_SLACK_NS = (CLOCK_DECIMATION + 5) * CYCLE_NS
 # /diagnostics: stamped by the controller's clock, the /clock its executor last took, which
 # may trail the recorder's by as long as that thread waited for the interpreter.
 DIAGNOSTICS_LAG_NS = 500 * CYCLE_NS
