@@ -14,7 +14,7 @@ rclpy's message introspection)::
                    [--keep-alive S] [-n NODE]
 
 Where it differs from ros2cli (README, "Running the nodes by hand"): there is no daemon, so
-``list`` discovers the graph anew each time (at least ``--spin-time``, 1 s, and until
+``list`` discovers the graph anew each time (at least ``--spin-time``, 3 s, and until
 nothing new appeared for 0.5 s), and ``info``, ``echo`` and ``hz`` wait for the named topic
 (at most ``--spin-time``, 5 s); ``pub`` waits until its last message is acknowledged
 (reliable, depth 10); ``hz`` measures on rmw's reception timestamps (the system clock, never
@@ -52,7 +52,11 @@ if TYPE_CHECKING:
 
     from rclpy.node import Node
 
-DISCOVERY_S = 1.0  # ros2cli waits 0.5 s without a daemon; this shim never has one
+# ros2cli waits 0.5 s without a daemon; this shim never has one, and with discovery on
+# localhost (unicast peers) a fresh participant saw a running one 1.9-2.7 s after its start
+# (10 probes): it waits for that participant's periodic announcement (Fast DDS: every 3 s).
+# At 1 s, 4 of 5 listings beside two publishers showed neither of them.
+DISCOVERY_S = 3.0
 TOPIC_WAIT_S = 5.0  # longest wait for a named topic to be discovered (info, echo, hz)
 SETTLE_S = 0.5
 SETTLE_MAX_S = 4.0
