@@ -30,12 +30,12 @@ from rclpy.task import Future
 from std_srvs.srv import SetBool, Trigger
 
 from harness.processes import DEFAULT_TIMEOUT_S, RosProcess, WaitTimeoutError, wait_until
+from lwr_description import BASE_FRAME
 from saip_common.cdr import header_stamp_ns
 from saip_common.hot_loop import HotSubscription
 from saip_common.stamps import header_ns
 from saip_msgs.srv import ApplyPush, SetPhantomPose
 
-BASE_FRAME = "lwr_base_link"
 COLLECT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 NEWEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)  # `Newest`: no backlog
 # Service answers are polled this often: a stepped lockstep run makes one call per cycle.

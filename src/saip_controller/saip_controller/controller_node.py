@@ -29,7 +29,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from lwr_description import urdf_path
+from lwr_description import BASE_FRAME, urdf_path
 from saip_common.cdr import (
     CdrError,
     JointStateDecoder,
@@ -58,12 +58,9 @@ from saip_controller.messages import (
 from saip_msgs.msg import SaipState, TorqueCommand
 
 NODE_NAME = "saip_controller"
-BASE_FRAME = "lwr_base_link"
 SETPOINT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 DIAGNOSTICS_PERIOD_S = 1.0
 STATE_WAIT_S = 0.1  # longest wait for a state before the loop looks at diagnostics and shutdown
-
-
 
 
 class SaipControllerNode(Node):

@@ -20,6 +20,7 @@ from rclpy.time import Time as RclpyTime
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
+from lwr_description import BASE_FRAME
 from saip_common.cdr import Field, JointStateView
 from saip_controller.core import JointLimits, SaipOutput
 from saip_controller.core.trajectory import (
@@ -27,8 +28,6 @@ from saip_controller.core.trajectory import (
     PoseTrajectoryPlan,
     TrajectoryError,
 )
-
-BASE_FRAME = "lwr_base_link"
 
 # A quaternion farther than this from unit length is refused rather than normalised.
 QUATERNION_NORM_TOLERANCE = 1e-3

@@ -32,11 +32,10 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.utilities import remove_ros_args
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from lwr_description import JOINT_NAMES
+from lwr_description import BASE_FRAME, JOINT_NAMES
 from saip_msgs.msg import SaipState
 
 CONTROLLER = "/saip_controller"
-BASE_FRAME = "lwr_base_link"
 SETPOINT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)  # the controller's
 RESEND_S = 0.5  # a pose is resent until it shows (idempotent); a trajectory is sent once
 # Discovery is asymmetric: the writer may see the controller's reader before that reader has
