@@ -203,6 +203,9 @@ class World:
         self._braking = False
         self._cycle = 0
         self._phantom_energy = 0.0
+        # The joint sample `advance` returned, which `observe` reuses; None once anything
+        # else moved the data (reset, phantom moved, `show`).
+        self._advanced: JointSample | None = None
         self.reset()
 
     # --- construction -------------------------------------------------------------------
@@ -323,6 +326,7 @@ class World:
         self._mqd = np.zeros(m.nv)
         self._jacp = np.zeros((3, m.nv))
         self._force = np.zeros(6)
+        self._moment = np.zeros(3)  # r × f of one contact (`_contact_wrenches`)
 
     # --- public API ---------------------------------------------------------------------
 
@@ -356,6 +360,7 @@ class World:
         self._phantom_energy = 0.0
         mujoco.mj_forward(self.model, self.data)
         self._cycle_power, self._cycle_pushed = 0.0, False
+        self._advanced = None
         return self.observe()
 
     def step(self, tau_cmd: ArrayLike, braking: bool = False) -> StepResult:
@@ -389,7 +394,8 @@ class World:
         self._cycle += 1
         mujoco.mj_forward(m, d)  # everything reported is consistent with q, qd at the end
         self._cycle_power, self._cycle_pushed = energy / self.params.cycle_time, pushed
-        return self._sample()
+        self._advanced = self._sample()
+        return self._advanced
 
     def observe(self) -> StepResult:
         """The plant at the end of the last cycle (or the reset), every field."""
@@ -409,6 +415,7 @@ class World:
         self.data.qpos[self._phantom_qadr] = 0.0
         self.data.qvel[self._phantom_dadr] = 0.0
         mujoco.mj_forward(self.model, self.data)
+        self._advanced = None
 
     def apply_push(self, link: str, wrench: ArrayLike, duration: float) -> None:
         """Push ``link`` with ``wrench`` = (force [N], torque [N*m]) in the base frame, applied
@@ -433,6 +440,7 @@ class World:
         if phantom_displacement is not None and self._phantom >= 0:
             self.data.qpos[self._phantom_qadr] = np.asarray(phantom_displacement, dtype=float)
         mujoco.mj_forward(self.model, self.data)
+        self._advanced = None
 
     def tool_pose(self) -> tuple[Array, Array]:
         """Ground-truth tool position [m] and rotation matrix of ``lwr_tool`` in the base frame."""
@@ -517,7 +525,8 @@ class World:
                 if body != self._phantom and self._link_row[body] < 0:
                     continue
                 f, t = sign * wrench[:3], sign * wrench[3:]
-                w = np.concatenate((f, t + np.cross(point - d.xpos[body], f)))
+                mujoco.mju_cross(self._moment, point - d.xpos[body], f)  # 0.8 µs; np.cross 25 µs
+                w = np.concatenate((f, t + self._moment))
                 if body == self._phantom:
                     phantom += w
                 else:
@@ -561,7 +570,7 @@ class World:
         displacement = (d.qpos[self._phantom_qadr] if self._phantom >= 0 else np.zeros(3))
         if self._phantom >= 0:
             displacement = d.xmat[self._phantom].reshape(3, 3) @ displacement
-        sample = self._sample()
+        sample = self._advanced if self._advanced is not None else self._sample()
         return StepResult(
             time=float(d.time), cycle=self._cycle, q=sample.q,
             qd=sample.qd, tau_cmd=_sealed(d.actuator_force[self._act]),
