@@ -262,3 +262,22 @@ def test_show_poses_the_arm_and_the_phantom_for_a_picture() -> None:
     state = world.step(np.zeros(7), braking=True)  # report what is shown, one cycle later
     np.testing.assert_allclose(state.q, q, atol=1e-3)
     np.testing.assert_allclose(state.phantom_displacement, (0.01, -0.02, 0.005), atol=2e-3)
+
+
+def test_observe_reports_what_moved_the_data_after_the_last_advance() -> None:
+    """`observe` reuses the joint sample of `advance`, until `show`, `set_phantom_pose` or
+    `reset` move the data: then it reads the data again."""
+    world = _world_with_phantom_ahead()
+    sample = world.advance(np.zeros(7))
+    np.testing.assert_array_equal(world.observe().q, sample.q)
+    q = np.array([0.3, 0.2, -0.1, 1.5, 0.1, -0.9, 0.2])
+    world.show(q)
+    np.testing.assert_array_equal(world.observe().q, q)
+    world.advance(np.zeros(7))
+    world.set_phantom_pose(Pose(xyz=(0.9, 0.0, 0.5)))
+    world.data.qvel[world._dadr] = 0.25  # a change of the data only a fresh read sees
+    np.testing.assert_array_equal(world.observe().qd, np.full(7, 0.25))
+    world.advance(np.zeros(7))
+    q0 = world.reset(q).q
+    np.testing.assert_array_equal(q0, q)
+    np.testing.assert_array_equal(world.observe().qd, np.zeros(7))
