@@ -17,7 +17,7 @@ Where it differs from ros2cli (README, "Running the nodes by hand"): there is no
 ``list`` discovers the graph anew each time (at least ``--spin-time``, 3 s, and until
 nothing new appeared for 0.5 s), and ``info``, ``echo`` and ``hz`` wait for the named topic
 (at most ``--spin-time``, 5 s); ``pub`` waits until its last message is acknowledged
-(reliable, depth 10); ``hz`` measures on rmw's reception timestamps (the system clock, never
+(reliable, depth 10); ``hz`` measures on the messages' source timestamps (the system clock, never
 simulated time); ``echo`` and ``hz`` subscribe with the QoS the recorder uses (reliable only
 if every publisher is, depth 1000).
 """
@@ -25,12 +25,12 @@ if every publisher is, depth 1000).
 from __future__ import annotations
 
 import argparse
+import bisect
 import math
 import os
 import signal
 import threading
 import time
-from collections import deque
 from itertools import pairwise
 from typing import TYPE_CHECKING, Any
 
@@ -301,24 +301,31 @@ def rate_line(gaps_s: Sequence[float]) -> str:
 
 
 def topic_hz(args: argparse.Namespace) -> int:
-    """Every second, the rate over the last --window messages (rmw reception times)."""
+    """Every second, the rate over the last --window messages, by when they were published.
+
+    Why source timestamps, not reception times (ros2cli's): samples a reliable writer sent
+    before the new reader had matched it are repaired at the writer's next heartbeat, up to
+    3 s later, and arrive in a burst; on reception times a 20 Hz publisher then read 30.6 Hz
+    (a clean-clone CI run). Kept in publication order, so several publishers add up."""
     topic = absolute_topic(args.topic_name)
     if args.window < 2:
         msg = f'--window must be at least 2, got {args.window}'
         raise TopicError(msg)
     with TopicNode() as t:
         msgtype = t.wait_for_type(topic, args.spin_time)
-        received_ns: deque[int] = deque(maxlen=args.window)
+        published_ns: list[int] = []  # the window, ascending
         reported = [0]
 
         def on_message(_raw: bytes, info: Any) -> None:
-            received_ns.append(info['received_timestamp'] or time.time_ns())
+            bisect.insort(published_ns, info['source_timestamp'] or time.time_ns())
+            if len(published_ns) > args.window:
+                del published_ns[0]
 
         def report() -> None:
-            if len(received_ns) < 2 or reported[0] == received_ns[-1]:
+            if len(published_ns) < 2 or reported[0] == published_ns[-1]:
                 return  # nothing new since the last report: ros2cli prints nothing either
-            reported[0] = received_ns[-1]
-            gaps = [(b - a) / 1e9 for a, b in pairwise(received_ns)]
+            reported[0] = published_ns[-1]
+            gaps = [(b - a) / 1e9 for a, b in pairwise(published_ns)]
             print(rate_line(gaps), flush=True)
 
         t.node.create_subscription(message_class(msgtype), topic, on_message,
