@@ -22,8 +22,8 @@ announcement, in most starts (docs/performance.md, "Discovery").
 The setpoint topics' writers send a heartbeat every 50 ms instead of every 3 s (the profiles
 named after the topics, which rmw_fastrtps looks up for each publisher). A reliable reader
 acknowledges only in answer to a heartbeat, so a publisher that waits for its setpoint to be
-acknowledged (the lockstep runner, before it resumes the paused simulator; saip_tools
-send_pose) waited up to 3 s for each. The 1 kHz topics keep the default: a 20 s `make bench`
+acknowledged (the lockstep runner, before it resumes the paused simulator; the `ros2`
+stand-in's `topic pub`) waited up to 3 s for each. The 1 kHz topics keep the default: a 20 s `make bench`
 A/B with every writer at 50 ms was no better and perhaps worse (docs/performance.md).
 
 Every process of a system should use the same profile: a port keeps the capacity of the

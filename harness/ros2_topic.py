@@ -54,9 +54,9 @@ if TYPE_CHECKING:
 
 # ros2cli waits 0.5 s without a daemon; this shim never has one, and with discovery on
 # localhost (unicast peers) a fresh participant saw a running one within 0.15 s in 5 of 30
-# probes and 1.5-2.7 s after its start in the others: mostly at that participant's periodic
-# announcement (Fast DDS: every 3 s). At 1 s, 4 of 5 listings beside two publishers showed
-# neither of them.
+# probes and 1.5-2.7 s after its start in the others (consistent with waiting for that
+# participant's periodic announcement, every 3 s). At 1 s, 4 of 5 listings beside two
+# publishers showed neither of them.
 DISCOVERY_S = 3.0
 TOPIC_WAIT_S = 5.0  # longest wait for a named topic to be discovered (info, echo, hz)
 SETTLE_S = 0.5

@@ -275,7 +275,9 @@ def test_observe_reports_what_moved_the_data_after_the_last_advance() -> None:
     np.testing.assert_array_equal(world.observe().q, q)
     world.advance(np.zeros(7))
     world.set_phantom_pose(Pose(xyz=(0.9, 0.0, 0.5)))
-    world.data.qvel[world._dadr] = 0.25  # a change of the data only a fresh read sees
+    dofs = [world.model.jnt_dofadr[mujoco.mj_name2id(world.model, mujoco.mjtObj.mjOBJ_JOINT, n)]
+            for n in JOINT_NAMES]
+    world.data.qvel[dofs] = 0.25  # a change of the data only a fresh read sees
     np.testing.assert_array_equal(world.observe().qd, np.full(7, 0.25))
     world.advance(np.zeros(7))
     q0 = world.reset(q).q
