@@ -121,9 +121,11 @@ class KrcUdpLink:
                                  f"cannot bind {params.fri_krc_host}:{params.fri_krc_port}: "
                                  f"{exc}") from exc
         self.local_address: tuple[str, int] = self._sock.getsockname()
-        self._sock.setblocking(False)  # waits go through poll: no timeout syscalls per take
-        self._poll = select.poll()
-        self._poll.register(self._sock, select.POLLIN)
+        # Waits go through select(), whose timeout has microseconds: poll() and epoll take
+        # whole milliseconds (rounded up), so a wait until the cycle's slot overshot it by up
+        # to a cycle, and a quarter of the answers came after a late state's deadline.
+        self._sock.setblocking(False)
+        self._readable = [self._sock]
         self._model = KrcModel(world)
         self._msr = fri.MsrWriter(params.cycle_time, fri.FriControl.JNT_IMP)
         self._data = {name: self._msr.data[where] for name, where in fri.DATA_SLICES.items()}
@@ -165,7 +167,7 @@ class KrcUdpLink:
     def take(self, timeout_s: float) -> bytes | None:
         """The next datagram from the remote side's host, waiting up to ``timeout_s`` [s]
         (at most 0.1 s, so that a stop is seen); None if none came. Others are counted."""
-        if not self._poll.poll(min(timeout_s, 0.1) * 1e3 if timeout_s > 0.0 else 0):
+        if not select.select(self._readable, (), (), min(max(timeout_s, 0.0), 0.1))[0]:
             return None
         try:
             n, sender = self._sock.recvfrom_into(self._buf)
