@@ -14,7 +14,8 @@ setup:
 	@$(PYTHON) harness/setup_env.py --venv $(VENV)
 
 # LOCKSTEP=1: the deterministic mode (each cycle waits for its command), as the experiments.
-# LINK=fri_udp: the loop through FRI 1.0 over UDP (lwr_sim as the KRC, lwr_fri), not DDS.
+# LINK=fri_udp: the loop through FRI 1.0 over UDP (lwr_sim as the KRC, lwr_fri), not DDS;
+# LINK=fri_udp_direct: the same datagrams answered by the controller itself (no lwr_fri).
 LOCKSTEP ?=
 LINK ?= dds
 demo: setup

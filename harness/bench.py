@@ -4,8 +4,9 @@ Four runs, one after the other, each in its own processes and ROS domain:
 
 1. the system: ``lwr_sim`` (realtime clock), ``saip_controller`` and ``saip_tools record`` as
    separate processes, the arm following a slow circle of pose setpoints, over the link of
-   ``--link``: ``dds`` (the topics), or ``fri_udp`` (lwr_sim plays the KRC of FRI 1.0 over UDP
-   to ``lwr_fri`` on the controller's CPU, which talks to the controller over the topics);
+   ``--link``: ``dds`` (the topics), ``fri_udp`` (lwr_sim plays the KRC of FRI 1.0 over UDP
+   to ``lwr_fri`` on the controller's CPU, which talks to the controller over the topics), or
+   ``fri_udp_direct`` (the controller answers the datagrams itself, ``link:=fri_udp``);
    with several links, one system run each, the first one's figures at the top level and
    each other's under its name (its files in ``--out``/<link>); latency, period and
    the command-mode share come from the simulator's own record of every cycle
@@ -66,9 +67,8 @@ from harness.processes import (
     installed_executable,
     rt_permitted,
     rt_prefix,
-    wait_until,
 )
-from harness.runner import LINKS, free_udp_ports, recorder_node
+from harness.runner import LINKS, direct_args, free_udp_ports, krc_args, recorder_node
 from harness.scenario import load_scenario
 from harness.system import SystemClient
 from lwr_description import JOINT_NAMES, urdf_path
@@ -160,11 +160,7 @@ def ros_env(domain: int) -> dict[str, str]:
 
 def drive(client: SystemClient, until: float, stats: ProcStats) -> None:
     """Send a slow circle of pose setpoints around the start pose; sample /proc meanwhile."""
-    got: list[SaipState] = []
-    sub = client.node.create_subscription(SaipState, "/saip_controller/state", got.append, 1)
-    wait_until(lambda: got, "a controller state", 60.0)
-    client.node.destroy_subscription(sub)
-    start = got[0].tool_pose
+    start = client.first_message(SaipState, "/saip_controller/state", 60.0).tool_pose
     centre = (start.position.x, start.position.y, start.position.z)
     quat = (start.orientation.x, start.orientation.y, start.orientation.z, start.orientation.w)
     t0 = last_sample = time.monotonic()
@@ -232,19 +228,26 @@ def run_system(out: Path, duration_s: float, rt: bool, record_all: bool,
         remote = None
         if link == "fri_udp":  # the remote side listening before the simulator sends
             remote_port, krc_port = free_udp_ports(2)
-            sim_link = ["-p", "link:=fri_udp", "-p", f"fri_remote_port:={remote_port}",
-                        "-p", f"fri_krc_port:={krc_port}"]
+            sim_link = krc_args(remote_port, krc_port)
             remote = procs.start("lwr_fri", [installed_executable("lwr_fri"), "--ros-args",
                                              "-p", f"listen_port:={remote_port}",
                                              "-p", f"krc_port:={krc_port}",
                                              *loop_args(rt, controller_cpu, [])])
             # its socket is bound before it creates its publishers (lwr_fri.fri_node)
             client.wait_for_publisher("/joint_states", "lwr_fri", 60.0, remote)
+        direct: list[str] = []
+        if link == "fri_udp_direct":  # the controller is the remote side itself
+            remote_port, krc_port = free_udp_ports(2)
+            sim_link, direct = krc_args(remote_port, krc_port), direct_args(remote_port,
+                                                                            krc_port)
         controller = procs.start("saip_controller", [installed_executable("saip_controller"),
                                                      "--ros-args",
                                                      *loop_args(rt, controller_cpu,
                                                                 [*node_params,
-                                                                 *controller_params])])
+                                                                 *controller_params]),
+                                                     *direct])
+        if direct:  # its socket is bound before it creates the joint_states publisher
+            client.wait_for_publisher("/joint_states", "saip_controller", 60.0, controller)
         recorder = procs.start("recorder", [*rt_prefix(recorder_cpu, rt, RECORDER_RT_PRIORITY),
                                             installed_executable("saip_tools", "record"),
                                             "-o", str(bag), *topics])

@@ -5,9 +5,10 @@ is driven through topics and parameter services only (reach, collide with the ph
 E_max live, return); the recorder writes the bag. From the bag come ``summary.json``, the
 plots and a picture of the collision, all in ``out/demo/``.
 
-Usage: ``python -m harness.demo [--clock realtime|lockstep] [--link dds|fri_udp]
+Usage: ``python -m harness.demo [--clock realtime|lockstep] [--link dds|fri_udp|fri_udp_direct]
 [--scenario FILE] [--out DIR] [--bag-wall-time]``. ``--link fri_udp`` runs the loop through
-FRI 1.0 over UDP (lwr_sim as the KRC, lwr_fri as the remote side) instead of DDS. The bag is
+FRI 1.0 over UDP (lwr_sim as the KRC, lwr_fri as the remote side) instead of DDS;
+``fri_udp_direct`` lets the controller answer the datagrams itself (no lwr_fri). The bag is
 on the run's clock, the simulated time (`harness.runner`); ``--bag-wall-time`` records it on
 the system clock instead. DDS discovery stays on this host unless
 ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise.

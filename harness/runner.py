@@ -3,8 +3,10 @@
 Starts ``lwr_sim``, ``saip_controller`` and the recorder as separate processes, exactly as
 ``ros2 run`` would, and drives the scenario through topics and the standard parameter and
 simulator services only. The loop's link (``link``): ``dds``, the simulator and the controller
-talking over ROS topics; or ``fri_udp``, the simulator playing the KRC of FRI 1.0 over UDP to
-``lwr_fri``, which talks to the controller over the same topics (on free local ports).
+talking over ROS topics; ``fri_udp``, the simulator playing the KRC of FRI 1.0 over UDP to
+``lwr_fri``, which talks to the controller over the same topics (on free local ports); or
+``fri_udp_direct``, the simulator's datagrams answered by the controller itself (its
+``link:=fri_udp``), no DDS in the loop.
 Events are applied when the simulated time reaches them:
 
 * lockstep: at exactly their cycle. The runner pauses the simulator one cycle before the
@@ -95,7 +97,7 @@ CONNECT_ATTEMPTS, CONNECT_TIMEOUT_S = 6, 5.0
 RUN_ATTEMPTS = 3  # a lockstep run disturbed at its start or in its record is run again
 
 
-LINKS = ("dds", "fri_udp")
+LINKS = ("dds", "fri_udp", "fri_udp_direct")
 
 
 class LinkNotReadyError(RuntimeError):
@@ -188,8 +190,7 @@ def fri_udp_args(scenario: Scenario, clock_mode: str, remote_port: int, krc_port
     """The simulator's extra parameters to play the KRC to ``lwr_fri`` on this host, and
     ``lwr_fri``'s ``--ros-args``: in lockstep it waits for each answer as long as the simulator
     does, and keeps the normal scheduler; in real time it shares the controller's CPU."""
-    sim = ["-p", "link:=fri_udp", "-p", f"fri_remote_port:={remote_port}",
-           "-p", f"fri_krc_port:={krc_port}"]
+    sim = krc_args(remote_port, krc_port)
     remote = ["--ros-args", "-p", f"listen_port:={remote_port}", "-p", f"krc_port:={krc_port}"]
     if clock_mode == "lockstep":
         timeout = scenario.sim.get("lockstep_timeout", 1.0)
@@ -197,6 +198,18 @@ def fri_udp_args(scenario: Scenario, clock_mode: str, remote_port: int, krc_port
     else:
         remote += ["-p", f"cpu_affinity:={CONTROLLER_CPU}"]
     return sim, remote
+
+
+def krc_args(remote_port: int, krc_port: int) -> list[str]:
+    """The simulator's parameters to play the KRC to a remote side on this host."""
+    return ["-p", "link:=fri_udp", "-p", f"fri_remote_port:={remote_port}",
+            "-p", f"fri_krc_port:={krc_port}"]
+
+
+def direct_args(remote_port: int, krc_port: int) -> list[str]:
+    """The controller's parameters to be the remote side itself (``link:=fri_udp``)."""
+    return ["-p", "link:=fri_udp", "-p", f"listen_port:={remote_port}",
+            "-p", f"krc_port:={krc_port}"]
 
 
 def run_scenario(
@@ -240,7 +253,8 @@ def _run_once(scenario: Scenario, out_dir: Path, clock_mode: str, install: Path 
     rt = clock_mode == "realtime" and rt_permitted()
     started = time.monotonic()
     with ProcessGroup(logs) as procs, SystemClient(use_sim_time=True) as client:
-        loop, control = _start_loop(procs, client, install, clock_mode, args)
+        direct = link == "fri_udp_direct"
+        loop, control = _start_loop(procs, client, install, clock_mode, args, direct)
         bag_clock = [] if wall_time_bag else ["--use-sim-time"]
         record = installed_executable("saip_tools", "record", install=install)
         recorder = procs.start("recorder", [*rt_prefix(RECORDER_CPU, rt, RECORDER_RT_PRIORITY),
@@ -251,7 +265,8 @@ def _run_once(scenario: Scenario, out_dir: Path, clock_mode: str, install: Path 
                 client.wait_for_subscription(topic, recorder_node(recorder), 60.0)
         # The controller must be listening before the first cycle is stepped: a state it
         # misses, or answers after lockstep_timeout, would make the run depend on start-up.
-        client.wait_for_subscription("/joint_states", "saip_controller", 60.0)
+        if not direct:  # (a direct controller listened before the simulator started)
+            client.wait_for_subscription("/joint_states", "saip_controller", 60.0)
         status = client.collect(LinkStatus, "/lwr_sim/link_status")
         tool = client.newest(PoseStamped, "/lwr_sim/tool_pose")
         if clock_mode == "lockstep":  # every cycle, to stop at exact ones: the newest only
@@ -297,31 +312,39 @@ def _loop_args(scenario: Scenario, clock_mode: str, loop_record: Path | None, li
     sim_args, controller_args = node_args(scenario, clock_mode, loop_record)
     if link == "dds":
         return sim_args, controller_args, None
+    if link == "fri_udp_direct":
+        ports = free_udp_ports(2)
+        return [*sim_args, *krc_args(*ports)], [*controller_args, *direct_args(*ports)], None
     extra, remote_args = fri_udp_args(scenario, clock_mode, *free_udp_ports(2))
     return [*sim_args, *extra], controller_args, remote_args
 
 
 def _start_loop(procs: ProcessGroup, client: SystemClient, install: Path, clock_mode: str,
-                args: tuple[list[str], list[str], list[str] | None],
+                args: tuple[list[str], list[str], list[str] | None], direct: bool,
                 ) -> tuple[list[RosProcess], _SimControl]:
-    """Start the loop's processes (lwr_fri first, listening before the simulator's first
-    state; the simulator, paused at once in lockstep; the controller)."""
+    """Start the loop's processes: the remote side first, listening before the simulator's
+    first state (lwr_fri, or with ``direct`` the controller itself); the simulator, paused at
+    once in lockstep; then the controller, unless it is the remote side."""
     sim_args, controller_args, remote_args = args
     loop = []
-    if remote_args is not None:
-        remote = procs.start("lwr_fri", [installed_executable("lwr_fri", install=install),
-                                         *remote_args])
-        # its socket is bound before it creates its publishers (lwr_fri.fri_node)
-        client.wait_for_publisher("/joint_states", "lwr_fri", 60.0, remote)
+    if remote_args is not None or direct:
+        name, executable, remote_argv = (
+            ("saip_controller", installed_executable("saip_controller", install=install),
+             controller_args) if direct else
+            ("lwr_fri", installed_executable("lwr_fri", install=install), remote_args))
+        remote = procs.start(name, [executable, *remote_argv])  # type: ignore[list-item]
+        # its socket is bound before it creates the joint_states publisher (lwr_fri.endpoint)
+        client.wait_for_publisher("/joint_states", name, 60.0, remote)
         loop.append(remote)
     loop.append(procs.start("lwr_sim", [installed_executable("lwr_sim", install=install),
                                         *sim_args]))
     control = _SimControl(client)
     if clock_mode == "lockstep":  # paused by itself at state 0 (node_args)
         control.connect()
-    loop.append(procs.start("saip_controller", [installed_executable("saip_controller",
-                                                                     install=install),
-                                                *controller_args]))
+    if not direct:
+        loop.append(procs.start("saip_controller", [installed_executable("saip_controller",
+                                                                         install=install),
+                                                    *controller_args]))
     return loop, control
 
 

@@ -9,6 +9,7 @@ caller, never the callbacks. Nothing here knows the controller's internals.
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable, Sequence
 from typing import Any, Self
 
@@ -212,6 +213,23 @@ class SystemClient:
         p.x, p.y, p.z = (float(v) for v in xyz)
         o.x, o.y, o.z, o.w = (float(v) for v in quat_xyzw)
         self.publish(PoseStamped, topic, msg, delivered)
+
+    def first_message(self, msg_type: type, topic: str,
+                      timeout_s: float = DEFAULT_TIMEOUT_S) -> Any:
+        """The first message of a topic; its reader is gone afterwards (at 1 kHz every reader
+        costs the writer a delivery per message). Taken from a `HotSubscription`, which no
+        executor waits on: a subscription destroyed under the spinning executor raised
+        InvalidHandle in its thread."""
+        hot = HotSubscription(self.node, msg_type, topic, NEWEST_QOS)
+        try:
+            deadline = time.monotonic() + timeout_s
+            while (msg := hot.take(0.1)) is None:
+                if time.monotonic() > deadline:
+                    raise WaitTimeoutError(f"no message on {topic} within {timeout_s} s")
+            return msg
+        finally:
+            hot.destroy()
+            self.node.destroy_subscription(hot.subscription)
 
     def wait_for_messages(
         self, collector: Collector, count: int, timeout_s: float = DEFAULT_TIMEOUT_S

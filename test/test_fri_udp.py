@@ -1,7 +1,8 @@
-"""FRI 1.0 over UDP end to end: lwr_fri against a KRC played by the test (every hostile
-datagram counted, logged, never published nor answered), and the whole loop lwr_sim (as the
-KRC) <-> lwr_fri <-> saip_controller, in lockstep (the demo: the energies and limits of the DDS
-loop) and in real time."""
+"""FRI 1.0 over UDP end to end: each remote side against a KRC played by the test (lwr_fri,
+and saip_controller with ``link:=fri_udp``; every hostile datagram counted, logged, never
+published nor answered), and the whole loop lwr_sim (as the KRC) <-> lwr_fri <->
+saip_controller, or lwr_sim <-> saip_controller directly, in lockstep (the demo: the energies
+and limits of the DDS loop) and in real time."""
 
 from __future__ import annotations
 
@@ -86,12 +87,18 @@ class FakeKrc:
         return self.answer(ANSWER_TIMEOUT_S + 1.0)
 
 
-def wait_for_counts(diagnostics: Collector, expected: dict[str, str]) -> dict[str, str]:
-    """lwr_fri's datagram counters once they read ``expected`` (all of them, as it last
+def wait_for_counts(diagnostics: Collector, expected: dict[str, str],
+                    node: str = "lwr_fri") -> dict[str, str]:
+    """A remote side's datagram counters once they read ``expected`` (all of them, as it last
     published them)."""
+    name = f"{node}: FRI datagrams"
+
     def counts() -> dict[str, str]:
-        last = diagnostics.snapshot()[-1:]
-        return {kv.key: kv.value for kv in last[0].status[0].values} if last else {}
+        for msg in reversed(diagnostics.snapshot()):
+            for status in msg.status:
+                if status.name == name:
+                    return {kv.key: kv.value for kv in status.values}
+        return {}
 
     try:
         wait_until(lambda: all(counts().get(k) == v for k, v in expected.items()),
@@ -172,23 +179,118 @@ def test_lwr_fri_answers_its_krc_and_refuses_every_hostile_datagram(tmp_path: Pa
         krc.sock.close()
 
 
+def test_the_controller_as_the_remote_side_answers_its_krc_and_refuses_hostile_datagrams(
+    tmp_path: Path,
+) -> None:
+    """saip_controller with link:=fri_udp: each measurement stepped and answered in its own
+    cycle (the reflected sequence, a finite torque without gravity), the observers' topics
+    published, every hostile datagram refused as lwr_fri refuses it (the same endpoint), and
+    gravity by the controller refused at run time: the KRC adds its own."""
+    isolate_this_process()
+    listen, krc_port, foreign_port = free_udp_ports(3)
+    with ProcessGroup(tmp_path) as procs, SystemClient() as client:
+        node = procs.start("saip_controller", [
+            installed_executable("saip_controller"), "--ros-args", "-p", "link:=fri_udp",
+            "-p", f"listen_port:={listen}", "-p", f"krc_port:={krc_port}",
+            "-p", "status_decimation:=1", "-p", "state_timeout:=60.0",
+            "-p", "thread_priority:=0"])
+        client.wait_for_publisher("/joint_states", "saip_controller", 60.0, node)
+        status = client.collect(LinkStatus, "/lwr_sim/link_status")
+        diagnostics = client.collect(DiagnosticArray, "/diagnostics")
+        commands = client.collect(TorqueCommand, "/torque_command")
+        krc = FakeKrc(client, krc_port, ("127.0.0.1", listen))
+        krc.send(measurement(1, 0.001, Q))  # a session's first: no velocity, no answer
+        assert krc.answer(0.5) is None
+        seq = 2
+        while not len(krc.joints):  # until the observers' topics reach the test
+            krc.send(measurement(seq, seq * 0.001, Q + 0.001 * (seq - 1)))
+            raw = krc.answer(5.0)
+            assert raw is not None, f"no answer to seq {seq}"
+            answer = fri.decode_cmd(raw)
+            assert int(answer["head"]["reflSeqCount"]) == seq
+            assert np.isfinite(answer["cmd"]["addJntTrq"]).all()
+            seq += 1
+            time.sleep(0.05)
+        state = krc.joints.snapshot()[-1]
+        np.testing.assert_allclose(state.velocity, np.full(7, 1.0), rtol=1e-3)  # 1 mrad / ms
+        wait_until(lambda: len(commands) > 0 and len(status) > 0, "torque_command, link status",
+                   30.0)
+        assert status.snapshot()[-1].mode == LinkStatus.MODE_COMMAND
+
+        good = measurement(seq, seq * 0.001, Q + 0.001 * (seq - 1))
+        nan = bytearray(good)
+        nan[216:220] = np.float32(np.nan).tobytes()  # msrJntPos[0]
+        foreign = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        foreign.bind(("127.0.0.1", foreign_port))
+        for raw_bad, sock in ((good[:-4], krc.sock), (good[:6] + b"\x05\x20" + good[8:],
+                                                        krc.sock),
+                              (bytes(nan), krc.sock), (measurement(seq - 1, 0.0), krc.sock),
+                              (good, foreign)):
+            krc.send(raw_bad, sock)
+        assert krc.answer(0.5) is None  # none of them is answered
+        krc.send(good)  # the stream goes on with the next valid one
+        raw = krc.answer(5.0)
+        assert raw is not None and int(fri.decode_cmd(raw)["head"]["reflSeqCount"]) == seq
+        foreign.settimeout(0.2)
+        with pytest.raises(TimeoutError):
+            foreign.recv(65536)
+        counts = wait_for_counts(diagnostics, {
+            "wrong_size": "1", "wrong_datagram_id": "1", "not_finite": "1",
+            "repeated_sequence": "1", "foreign_sender": "1", "answered": str(seq - 1),
+            "accepted": str(seq)}, "saip_controller")
+        assert counts["unanswered"] == "0"
+
+        results = client.set_parameters("saip_controller", gravity_compensation="controller")
+        assert not results[0].successful and "the KRC compensates gravity" in results[0].reason
+        assert client.get_parameter("saip_controller", "gravity_compensation") == "robot"
+        assert node.running()
+        log = node.output()
+        for reason in ("wrong_size", "wrong_datagram_id", "not_finite", "repeated_sequence",
+                       "foreign_sender"):
+            assert f"refused ({reason})" in log
+        foreign.close()
+        krc.sock.close()
+
+
+def test_the_controller_as_the_remote_side_refuses_gravity_by_itself_at_start_up(
+    tmp_path: Path,
+) -> None:
+    isolate_this_process()
+    (port,) = free_udp_ports(1)
+    taken = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    taken.bind(("0.0.0.0", port))
+    try:
+        with ProcessGroup(tmp_path) as procs:
+            for args, reason in ((["gravity_compensation:=controller"], "the KRC compensates"),
+                                 ([f"listen_port:={port}"], "cannot bind")):
+                proc = procs.start("saip_controller", [
+                    installed_executable("saip_controller"), "--ros-args", "-p",
+                    "link:=fri_udp", *(a for item in args for a in ("-p", item))])
+                assert proc.wait(timeout_s=60.0) == 2
+                assert reason in proc.output(), proc.output()
+    finally:
+        taken.close()
+
+
 def _limits_hold(summary: dict) -> None:
     assert summary["energy_total_peak_over_e_max_j"] <= 1e-9
     assert summary["power_peak_over_p_max_w"] <= 1e-9
 
 
+@pytest.mark.parametrize("link", ["fri_udp", "fri_udp_direct"])
 def test_the_demo_in_lockstep_over_udp_gives_the_energies_and_limits_of_dds(
-    tmp_path: Path,
+    tmp_path: Path, link: str,
 ) -> None:
-    """Not bit for bit: FRI carries float32 positions and no velocity (lwr_fri differentiates),
-    so the two runs differ by rounding; contact and energies agree to 1e-3 or better.
+    """Not bit for bit: FRI carries float32 positions and no velocity (the remote side
+    differentiates), so the runs differ by rounding; contact and energies agree to 1e-3 or
+    better, through lwr_fri or with the controller as the remote side.
 
     The DDS side is the offline runner's: the torques of a DDS lockstep run, bit for bit, from
     its first answered state 1 on (test_experiments), in a tenth of its wall time."""
     isolate_this_process()
     scenario = load_scenario(REPO_ROOT / "config" / "demo.yaml")
-    result = run_scenario(scenario, tmp_path / "fri_udp", "lockstep", on_progress=lambda _: None,
-                          link="fri_udp")
+    result = run_scenario(scenario, tmp_path / link, "lockstep", on_progress=lambda _: None,
+                          link=link)
     udp = run_summary(read_bag(result.bag), result.event_cycles)
     offline = run_offline(scenario, first_answer_cycle=1, on_progress=lambda _: None)
     dds = run_summary(offline.series, offline.event_cycles)
@@ -206,22 +308,23 @@ def test_the_demo_in_lockstep_over_udp_gives_the_energies_and_limits_of_dds(
         assert udp[key] == pytest.approx(dds[key], abs=0.01), key
 
 
-def test_the_loop_over_udp_runs_in_real_time(tmp_path: Path) -> None:
-    """Real time, paced by the wall clock: the link enters command mode through lwr_fri, the
-    arm moves to the target, and the limits hold. At a 3 ms FRI cycle (FRI allows 1 to 100
-    ms): the extra process in the loop costs this loaded 2-core machine more than a 1 ms
-    cycle's latency budget (docs/performance.md, make bench --link fri_udp). How long the
-    link holds command mode is a benchmark figure, not asserted here: the machine's own load
-    decides it (0.45 in one clean-clone CI run)."""
+@pytest.mark.parametrize(("link", "cycle"), [("fri_udp", 0.003), ("fri_udp_direct", 0.001)])
+def test_the_loop_over_udp_runs_in_real_time(tmp_path: Path, link: str, cycle: float) -> None:
+    """Real time, paced by the wall clock: the link enters command mode through the remote
+    side, the arm moves to the target, and the limits hold. Through lwr_fri at a 3 ms FRI
+    cycle (FRI allows 1 to 100 ms): the extra process in the loop costs this loaded 2-core
+    machine more than a 1 ms cycle's latency budget; with the controller as the remote side
+    at FRI's 1 ms (docs/performance.md, make bench --link). How long the link holds command
+    mode is a benchmark figure, not asserted here: the machine's own load decides it (0.45
+    through lwr_fri in one clean-clone CI run)."""
     isolate_this_process()
-    cycle = 0.003
     scenario = scenario_from_dict({
         "name": "udp_realtime", "duration": 5.0,
         "sim": {"cycle_time": cycle},
         "controller": {"control_period": cycle, "e_max": 2.0, "p_max": 2.0},
         "events": [{"t": 0.5, "label": "go", "pose": {"xyz": [0.45, -0.2, 0.45]}}]})
     result = run_scenario(scenario, tmp_path / "run", "realtime", on_progress=lambda _: None,
-                          link="fri_udp")
+                          link=link)
     summary = report(result, scenario)
     _limits_hold(summary)
     loop = summary["loop"]

@@ -23,6 +23,7 @@
   <exec_depend>saip_common</exec_depend>
   <!-- The robot model: the one URDF, joint and frame names, drive armature. -->
   <exec_depend>lwr_description</exec_depend>
+  <exec_depend>lwr_fri</exec_depend>
   <exec_depend>pinocchio</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -5,8 +5,9 @@ One cycle, in the main thread (the hot path of `saip_common.hot_loop`, as lwr_si
 controller's):
 
 1. wait for a measurement datagram on ``listen_host:listen_port``; take whatever else is
-   queued too and judge every one (`RemoteSide`): only the newest valid one is used, the
-   others count as superseded. Refused datagrams are counted by reason and logged (throttled);
+   queued too and judge every one (`lwr_fri.endpoint`): only the newest valid one is used,
+   the others count as superseded. Refused datagrams are counted by reason and logged
+   (throttled);
 2. publish it on ``joint_states`` (raw CDR) with its stamp, and every ``status_decimation``
    measurements ``/lwr_sim/link_status`` from its interface fields;
 3. take ``torque_command`` until the one carrying this stamp arrives, at most
@@ -20,35 +21,25 @@ The datagram counters go to ``/diagnostics`` every ``diagnostics_period``.
 
 from __future__ import annotations
 
-import select
-import socket
 import time
-from collections import deque
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from lwr_description import BASE_FRAME, JOINT_NAMES
+from lwr_fri.endpoint import FriEndpoint, Received
+from lwr_fri.link_status import datagram_status, link_status_msg
 from lwr_fri.parameters import SCHEMA, FriParameters
-from lwr_fri.remote import Measurement, Refusal, RemoteSide
-from saip_common import fri_protocol as fri
 from saip_common.cdr import CdrError, JointStateEncoder, TorqueCommandDecoder
-from saip_common.fri_protocol import FriState
 from saip_common.hot_loop import CYCLE_QOS, PUBLISH_QOS, GcPacer, HotSubscription, run_cycle_node
-from saip_common.percentiles import nearest_rank
 from saip_common.ros import ParameterBinding
-from saip_common.schema import ParameterError
 from saip_common.stamps import NS_PER_S, stamp_ns
 from saip_msgs.msg import LinkStatus, TorqueCommand
 
 NODE_NAME = "lwr_fri"
-RECV_BYTES = 65536  # any UDP datagram whole, so that a wrong size is reported as it came
 WAIT_STEP_S = 0.1  # longest blocking wait before looking at the stop flag
-LOG_PERIOD_S = 1.0  # refused datagrams: one warning per reason and period
-DRAIN_MAX = 64  # datagrams judged per cycle at most (the rest wait in the socket buffer)
-TURNAROUND_WINDOW = 100  # measurements whose turnaround the link status summarizes
 
 
 class LwrFriNode(Node):
@@ -58,19 +49,8 @@ class LwrFriNode(Node):
         super().__init__(NODE_NAME)
         self._params = ParameterBinding(self, SCHEMA)
         p: FriParameters = self._params.current
-        self._remote = RemoteSide(p.krc_host, p.krc_port)
-        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        try:
-            self._sock.bind((p.listen_host, p.listen_port))
-        except OSError as exc:
-            self._sock.close()
-            raise ParameterError("listen_port", p.listen_port, f"cannot bind "
-                                 f"{p.listen_host}:{p.listen_port}: {exc}") from exc
-        self._sock.setblocking(False)  # waits go through poll: no timeout syscalls per datagram
-        self._poll = select.poll()
-        self._poll.register(self._sock, select.POLLIN)
-        self._buf = bytearray(RECV_BYTES)
-        self._view = memoryview(self._buf)
+        self._endpoint = FriEndpoint(p.listen_host, p.listen_port, p.krc_host, p.krc_port,
+                                     self.get_logger())
         # After the bind: the harness takes this publisher in the graph as "listening".
         self._pub_state = self.create_publisher(JointState, "joint_states", PUBLISH_QOS)
         self._pub_status = self.create_publisher(LinkStatus, "/lwr_sim/link_status",
@@ -80,19 +60,14 @@ class LwrFriNode(Node):
                                          raw=True)
         self._encoder = JointStateEncoder(JOINT_NAMES, BASE_FRAME)
         self._decoder = TorqueCommandDecoder(JOINT_NAMES)
-        self._cmd = fri.CmdWriter()
-        self._send_seq = 0
-        self._turnaround: deque[float] = deque(maxlen=TURNAROUND_WINDOW)  # [s]
-        self._answers = dict.fromkeys(("answered", "unanswered", "consecutive_unanswered",
-                                       "late", "duplicates", "unknown_stamps", "rejected",
-                                       "superseded", "faults"), 0)
+        self._answers = dict.fromkeys(("unanswered", "consecutive_unanswered", "late",
+                                       "duplicates", "unknown_stamps", "rejected"), 0)
         self._answered_stamp = -1
-        self._warned: dict[str, float] = {}  # refusal reason -> when last logged (monotonic)
-        self._last_state = FriState.OFF
         self._stop = False
+        remote = self._endpoint.remote
         self.get_logger().info(
             f"FRI 1.0 remote side on {p.listen_host}:{p.listen_port} (UDP), KRC "
-            f"{self._remote.krc_address}:{p.krc_port or 'any port'}")
+            f"{remote.krc_address}:{p.krc_port or 'any port'}")
 
     def stop(self) -> None:
         """Make the cycle loop return (from another thread)."""
@@ -100,7 +75,7 @@ class LwrFriNode(Node):
 
     def destroy_node(self) -> None:
         """Close the socket, release the hot subscription's wait set, then the node."""
-        self._sock.close()
+        self._endpoint.close()
         self._commands.destroy()
         super().destroy_node()
 
@@ -113,13 +88,10 @@ class LwrFriNode(Node):
         accepted = 0
         try:
             while not self._stop and self.context.ok():
-                got = self._receive()
-                if got is not None:
-                    m, received, sender = got
-                    if m.qd is not None:
-                        accepted += 1
-                        self._cycle(m, received, sender, accepted)
-                    self._note_mode(m)
+                got = self._endpoint.receive(WAIT_STEP_S)
+                if got is not None and got.measurement.qd is not None:
+                    accepted += 1
+                    self._cycle(got, accepted)
                 if time.monotonic() >= next_diagnostics:
                     self._publish_diagnostics()
                     next_diagnostics = time.monotonic() + self._params.current.diagnostics_period
@@ -127,64 +99,26 @@ class LwrFriNode(Node):
         finally:
             gc_pacer.stop()
 
-    def _receive(self) -> tuple[Measurement, float, tuple[str, int]] | None:
-        """The newest valid measurement queued (waiting up to `WAIT_STEP_S` for the first
-        datagram), its receive time and sender; every datagram read is judged and counted.
-        At most `DRAIN_MAX` are read per call, so a flood cannot hold the cycle here."""
-        newest: tuple[Measurement, float, tuple[str, int]] | None = None
-        wait_ms = WAIT_STEP_S * 1e3
-        for _ in range(DRAIN_MAX):
-            if not self._poll.poll(wait_ms):
-                break
-            wait_ms = 0  # then only what is already queued
-            try:
-                n, sender = self._sock.recvfrom_into(self._buf)
-            except BlockingIOError:  # nothing after all
-                break
-            except OSError as exc:  # a socket error the kernel queued: nothing to read
-                self.get_logger().warning(f"receive failed: {exc}", throttle_duration_sec=1.0)
-                break
-            received = time.monotonic()
-            verdict = self._remote.receive(bytes(self._view[:n]), sender)
-            if isinstance(verdict, Refusal):
-                self._warn_refusal(verdict, sender, received)
-                continue
-            if verdict.new_session:
-                self.get_logger().info(f"KRC session from {sender[0]}:{sender[1]}: "
-                                       f"sendSeqCount {verdict.seq}, stamp {verdict.stamp_ns} ns")
-            if newest is not None and newest[0].qd is not None:
-                self._answers["superseded"] += 1
-            newest = (verdict, received, sender)
-        return newest
-
-    def _warn_refusal(self, refusal: Refusal, sender: tuple[str, int], now: float) -> None:
-        """Log a refused datagram, at most once a second per reason (a flood of one kind
-        never hides another)."""
-        if now - self._warned.get(refusal.reason, -LOG_PERIOD_S) < LOG_PERIOD_S:
-            return
-        self._warned[refusal.reason] = now
-        self.get_logger().warning(
-            f"datagram from {sender[0]}:{sender[1]} refused ({refusal.reason}): "
-            f"{refusal.detail}; {self._remote.counts[refusal.reason]} so far")
-
-    def _cycle(self, m: Measurement, received: float, sender: tuple[str, int],
-               accepted: int) -> None:
+    def _cycle(self, got: Received, accepted: int) -> None:
+        m = got.measurement
         sec, nanosec = divmod(m.stamp_ns, NS_PER_S)
         self._pub_state.publish(self._encoder.encode(sec, nanosec, m.q, m.qd, m.tau_msr))
         p = self._params.current
-        deadline = received + (p.answer_timeout or m.cmd_sample_time)
-        tau = self._answer_for(m.stamp_ns, deadline)
+        tau = self._answer_for(m.stamp_ns, got.received + (p.answer_timeout
+                                                           or m.cmd_sample_time))
         a = self._answers
         if tau is None:
             a["unanswered"] += 1
             a["consecutive_unanswered"] += 1
         else:
-            self._cmd_out(m, tau, sender)
-            self._turnaround.append(time.monotonic() - received)
-            a["answered"] += 1
+            self._endpoint.answer(got, tau)
             a["consecutive_unanswered"] = 0
         if accepted % p.status_decimation == 0:
-            self._pub_status.publish(self._status_msg(m, sec, nanosec))
+            e = self._endpoint
+            self._pub_status.publish(link_status_msg(
+                m, sec, nanosec, e.turnaround(),
+                {**a, "cycles": e.remote.counts["accepted"], "answered": e.answered,
+                 "consecutive_misses": a["consecutive_unanswered"], "faults": e.faults}))
 
     def _answer_for(self, wanted_ns: int, deadline: float) -> np.ndarray | None:
         """The efforts of the torque_command stamped ``wanted_ns``, taken until ``deadline``
@@ -221,58 +155,11 @@ class LwrFriNode(Node):
         self.get_logger().warning(f"torque command rejected ({reason}); not sent to the KRC",
                                   throttle_duration_sec=1.0)
 
-    def _cmd_out(self, m: Measurement, tau: np.ndarray, sender: tuple[str, int]) -> None:
-        self._send_seq = (self._send_seq + 1) & 0xFFFF
-        raw = self._cmd.encode(self._send_seq, m.seq, m.q, tau)
-        try:
-            self._sock.sendto(raw, sender)
-        except OSError as exc:  # e.g. the KRC's port closed (ICMP unreachable): a lost answer
-            self.get_logger().warning(f"answer to {sender[0]}:{sender[1]} not sent: {exc}",
-                                      throttle_duration_sec=1.0)
-
-    def _note_mode(self, m: Measurement) -> None:
-        if m.state is not self._last_state:
-            if m.state is FriState.COMMAND:
-                self.get_logger().info("KRC -> COMMAND")
-            elif self._last_state is FriState.OFF:  # the link opening: as expected
-                self.get_logger().info(f"KRC in {m.state.name} (quality {m.quality.name})")
-            else:
-                self.get_logger().error(f"KRC -> {m.state.name} (quality {m.quality.name})")
-                if self._last_state is FriState.COMMAND:
-                    self._answers["faults"] += 1
-            self._last_state = m.state
-
     # --- observers -------------------------------------------------------------------------
 
-    def _status_msg(self, m: Measurement, sec: int, nanosec: int) -> LinkStatus:
-        a = self._answers
-        turnaround = np.asarray(self._turnaround) if self._turnaround else np.zeros(1)
-        p50, p99 = nearest_rank(turnaround, (50.0, 99.0))
-        msg = LinkStatus(
-            mode=(LinkStatus.MODE_COMMAND if m.state is FriState.COMMAND
-                  else LinkStatus.MODE_MONITOR),
-            quality=int(m.quality), braking=m.braking,
-            reason="none" if m.state is FriState.COMMAND else "krc_monitor",
-            cycles=self._remote.counts["accepted"], answered=a["answered"],
-            consecutive_misses=a["consecutive_unanswered"], total_misses=m.miss_counter,
-            late=a["late"], duplicates=a["duplicates"], unknown_stamps=a["unknown_stamps"],
-            rejected=a["rejected"], faults=a["faults"], answer_rate=m.answer_rate,
-            miss_rate=m.miss_rate, latency_mean=m.latency, latency_p50=p50,
-            latency_p99=p99, latency_max=float(turnaround.max()), jitter=m.jitter)
-        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
-        msg.header.frame_id = BASE_FRAME
-        return msg
-
     def _publish_diagnostics(self) -> None:
-        counts = {**self._remote.counts, **self._answers}
-        refused = sum(v for k, v in self._remote.counts.items()
-                      if k not in ("accepted", "sessions", "lost"))
-        status = DiagnosticStatus(
-            name=f"{NODE_NAME}: FRI datagrams",
-            level=DiagnosticStatus.WARN if refused else DiagnosticStatus.OK,
-            message=f"{refused} refused" if refused else "ok", hardware_id="KRC")
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in sorted(counts.items())]
-        msg = DiagnosticArray(status=[status])
+        msg = DiagnosticArray(status=[datagram_status(f"{NODE_NAME}: FRI datagrams",
+                                                      self._endpoint, self._answers)])
         msg.header.stamp = self.get_clock().now().to_msg()
         self._pub_diag.publish(msg)
 

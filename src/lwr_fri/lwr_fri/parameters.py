@@ -1,5 +1,9 @@
-"""The one parameter schema of the ``lwr_fri`` node (`saip_common.schema`): names, types,
-defaults, units, bounds; the README table is generated from it."""
+"""The parameter schemas of the remote side of FRI 1.0 (`saip_common.schema`): names, types,
+defaults, units, bounds; the README tables are generated from them.
+
+`FriEndpointParameters` is the endpoint's set (`lwr_fri.endpoint`), declared by both remote
+sides: ``lwr_fri`` and ``saip_controller`` with ``link:=fri_udp``. `FriParameters` is the
+``lwr_fri`` node's: the endpoint's and what its bridge to the topics adds."""
 
 from __future__ import annotations
 
@@ -18,8 +22,8 @@ def _param(*args: Any, read_only: bool = True, **kw: Any) -> Any:
 
 
 @dataclass(frozen=True)
-class FriParameters:
-    """A validated snapshot of the lwr_fri parameters (construction validates)."""
+class FriEndpointParameters:
+    """A validated snapshot of the endpoint's parameters (construction validates)."""
 
     listen_host: str = _param(
         "0.0.0.0", _S, "", "Local address to receive the KRC's datagrams on; 0.0.0.0: every "
@@ -34,14 +38,23 @@ class FriParameters:
     krc_port: int = _param(
         0, _I, "", "UDP port the KRC sends from; 0: any port of krc_host.",
         minimum=0, maximum=65535)
+    status_decimation: int = _param(
+        10, _I, "cycles", "Publish /lwr_sim/link_status every this many measurements.",
+        minimum=1, maximum=100000, read_only=False)
+
+    def __post_init__(self) -> None:
+        ENDPOINT_SCHEMA.check(self)
+
+
+@dataclass(frozen=True)
+class FriParameters(FriEndpointParameters):
+    """A validated snapshot of the lwr_fri parameters (construction validates)."""
+
     answer_timeout: float = _param(
         0.0, _D, "s", "Longest wait for the torque_command answering a measurement; none by "
         "then: no answer is sent (the KRC bridges the cycle or stops). 0: the KRC's "
         "desiredCmdSampleTime of that datagram (one cycle). A lockstep simulator needs its "
         "lockstep_timeout here.", minimum=0.0, maximum=60.0, read_only=False)
-    status_decimation: int = _param(
-        10, _I, "cycles", "Publish /lwr_sim/link_status every this many measurements.",
-        minimum=1, maximum=100000, read_only=False)
     diagnostics_period: float = _param(
         1.0, _D, "s", "Publish the datagram counters on /diagnostics this often.",
         minimum=0.1, maximum=60.0)
@@ -50,5 +63,7 @@ class FriParameters:
         SCHEMA.check(self)
 
 
-#: The schema: specs in declaration order, validation, README table.
+#: The endpoint's schema (both remote sides).
+ENDPOINT_SCHEMA: Schema[FriEndpointParameters] = Schema(FriEndpointParameters)
+#: The lwr_fri node's schema: specs in declaration order, validation, README table.
 SCHEMA: Schema[FriParameters] = Schema(FriParameters)

@@ -31,6 +31,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerGuardCondition
+from rclpy.subscription import Subscription
 
 from saip_common.realtime import SCHEMA as REALTIME_SCHEMA
 from saip_common.realtime import apply_realtime
@@ -100,6 +101,11 @@ class HotSubscription:
             ws.wait(round(timeout_s * 1e9))
             msg_info = self._handle.take_message(self._msg_type, self._raw)
         return None if msg_info is None else msg_info[0]
+
+    @property
+    def subscription(self) -> Subscription:
+        """The rclpy subscription, for a caller that destroys it before its node."""
+        return self._sub
 
     def destroy(self) -> None:
         """Release the guard condition (the node destroys the subscription)."""

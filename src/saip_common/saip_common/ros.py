@@ -66,14 +66,18 @@ class ParameterBinding(Generic[P]):
     Start-up overrides (``--ros-args -p``, ``--params-file``) are validated like any change;
     an invalid start-up set raises ParameterError, so the node refuses to start with a reason.
     ``on_change`` is called with each accepted new snapshot (in the executor's thread).
+    ``constraint`` is the node's own rule beyond the schema (e.g. one its link imposes): it
+    raises ParameterError for a snapshot the node cannot run with, at start-up or on a change.
     """
 
     def __init__(
-        self, node: Node, schema: Schema[P], on_change: Callable[[P], None] | None = None
+        self, node: Node, schema: Schema[P], on_change: Callable[[P], None] | None = None,
+        constraint: Callable[[P], None] | None = None,
     ) -> None:
         self._node = node
         self._schema = schema
         self._on_change = on_change
+        self._constraint = constraint
         self._names = {s.name for s in schema.specs}
         defaults = schema.as_ros_values(schema.params_cls())
         for spec in schema.specs:
@@ -82,6 +86,8 @@ class ParameterBinding(Generic[P]):
         self.current: P = schema.with_changes(
             schema.params_cls(), start, allow_read_only=True
         )
+        if constraint is not None:
+            constraint(self.current)
         # Counted around rclpy's own checks (type, range, read-only come before _on_set):
         self.requests = 0  # set requests since start
         self.accepted = 0  # of which accepted
@@ -108,6 +114,8 @@ class ParameterBinding(Generic[P]):
             return SetParametersResult(successful=True)
         try:
             new = self._schema.with_changes(self.current, changes)
+            if self._constraint is not None:
+                self._constraint(new)
         except ParameterError as exc:
             self._node.get_logger().warning(f"refused: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))

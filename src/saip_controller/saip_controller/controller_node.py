@@ -12,7 +12,10 @@ README ("Failure behaviour").
 
 The cycle runs in the main thread, which takes ``joint_states`` itself (`HotSubscription`) and
 writes the diagnostics between two states; setpoints and parameter services run on an
-executor in a background thread (docs/performance.md).
+executor in a background thread (docs/performance.md). With ``link:=fri_udp``
+(`saip_controller.link`) the cycle takes the KRC's FRI 1.0 datagrams instead and answers each
+with a ``tFriCmdData`` (`lwr_fri.endpoint`); ``joint_states``, ``torque_command`` and
+``/lwr_sim/link_status`` then go out for observers, after the answer.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from lwr_description import BASE_FRAME, urdf_path
+from lwr_fri.endpoint import Received
 from saip_common.cdr import (
     CdrError,
     JointStateDecoder,
@@ -39,11 +43,13 @@ from saip_common.cdr import (
 )
 from saip_common.hot_loop import CYCLE_QOS, PUBLISH_QOS, GcPacer, HotSubscription, run_cycle_node
 from saip_common.ros import ParameterBinding
-from saip_common.stamps import stamp_ns
+from saip_common.stamps import NS_PER_S, stamp_ns
 from saip_controller.core import SCHEMA, RobotModel, SaipOutput, SaipParameters, SaipTarget
 from saip_controller.core.state_cycle import StateCycle
 from saip_controller.core.trajectory import Plan
 from saip_controller.diagnostics import LoopStatistics
+from saip_controller.fri_link import FriRemoteLink
+from saip_controller.link import LINK_SCHEMA, require_gravity_by_robot
 from saip_controller.messages import (
     JointOrder,
     RejectedInputError,
@@ -68,7 +74,9 @@ class SaipControllerNode(Node):
 
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
-        self._params = ParameterBinding(self, SCHEMA)
+        fri_udp = ParameterBinding(self, LINK_SCHEMA).current.link == "fri_udp"
+        self._params = ParameterBinding(
+            self, SCHEMA, constraint=require_gravity_by_robot if fri_udp else None)
         p: SaipParameters = self._params.current
         urdf = Path(p.robot_description_file) if p.robot_description_file else urdf_path()
         self._model = RobotModel(urdf)
@@ -82,11 +90,14 @@ class SaipControllerNode(Node):
         self._target_pose: tuple[float, ...] = ()  # ~/state.target_pose, as pose_values gives it
         self._last_report_wall = time.monotonic()
 
+        # The remote side of FRI itself (link fri_udp), or the joint_states reader (dds).
+        self._fri: FriRemoteLink | None = FriRemoteLink(self) if fri_udp else None
         self._pub_command = self.create_publisher(TorqueCommand, "torque_command", PUBLISH_QOS)
         self._pub_state = self.create_publisher(SaipState, "~/state", PUBLISH_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", SETPOINT_QOS)
         # The per-cycle messages go raw (`saip_common.cdr`, docs/performance.md).
-        self._states = HotSubscription(self, JointState, "joint_states", CYCLE_QOS, raw=True)
+        self._states = (None if fri_udp else
+                        HotSubscription(self, JointState, "joint_states", CYCLE_QOS, raw=True))
         self._state_decoder = JointStateDecoder(self._model.joint_names)
         self._command_encoder = TorqueCommandEncoder(self._model.joint_names)
         self._state_encoder = SaipStateEncoder(SaipState, self._model.joint_names, BASE_FRAME)
@@ -98,7 +109,7 @@ class SaipControllerNode(Node):
         self.get_logger().info(
             f"SAIP controller on {urdf.name}: E_max {p.e_max} J, P_max {p.p_max} W, "
             f"gravity by the {p.gravity_compensation.value}, tanks "
-            f"{'on' if p.tanks_enabled else 'OFF'}"
+            f"{'on' if p.tanks_enabled else 'OFF'}, link {'fri_udp' if fri_udp else 'dds'}"
         )
 
     # --- the cycle -------------------------------------------------------------------------
@@ -106,17 +117,35 @@ class SaipControllerNode(Node):
     def run(self) -> None:
         """Answer states until shutdown; diagnostics between two states. Main thread."""
         self._warm_up()
+        cycle = self._dds_cycle if self._fri is None else self._fri_cycle
         gc_pacer = GcPacer()
         try:
             while self.context.ok():
-                msg = self._states.take(STATE_WAIT_S)
-                if msg is not None:
-                    self._on_state(msg)
+                if cycle():
                     gc_pacer.cycle_done()
                 if time.monotonic() - self._last_report_wall >= DIAGNOSTICS_PERIOD_S:
                     self._report()
         finally:
             gc_pacer.stop()
+
+    def _dds_cycle(self) -> bool:
+        """Take and answer one joint state, waiting up to `STATE_WAIT_S`; False if none came."""
+        assert self._states is not None
+        raw = self._states.take(STATE_WAIT_S)
+        if raw is None:
+            return False
+        self._on_state(raw)
+        return True
+
+    def _fri_cycle(self) -> bool:
+        """Take and answer one FRI measurement, waiting up to `STATE_WAIT_S`; False if none
+        came (or only a session's first, which has no velocity)."""
+        assert self._fri is not None
+        got = self._fri.endpoint.receive(STATE_WAIT_S)
+        if got is None or not self._fri.accept(got):
+            return False
+        self._on_measurement(got)
+        return True
 
     def _warm_up(self) -> None:
         """One step and one report on scratch copies, before the first state.
@@ -136,19 +165,54 @@ class SaipControllerNode(Node):
         stats.report(1.0, 0.0, self._params.current.state_timeout)
 
     def destroy_node(self) -> None:
-        """Release the hot subscription's wait set, then the node."""
-        self._states.destroy()
+        """Release the socket or the hot subscription's wait set, then the node."""
+        if self._fri is not None:
+            self._fri.endpoint.close()
+        if self._states is not None:
+            self._states.destroy()
         super().destroy_node()
 
     def _on_state(self, raw: bytes) -> None:
         start = time.perf_counter()
         now = time.monotonic()
-        p = self._params.current
         try:
             msg = self._state_decoder.decode(raw)
         except CdrError as exc:
             self._refuse(RejectedInputError("state_malformed", f"not a JointState: {exc}"))
             return
+        out = self._step_state(msg, now)
+        if out is None:
+            return
+        self._pub_command.publish(self._command_encoder.encode(msg.sec, msg.nanosec,
+                                                               out[0].tau_applied))
+        self._publish_state(msg, *out, time.perf_counter() - start)
+
+    def _on_measurement(self, got: Received) -> None:
+        """One FRI measurement: stepped, answered to the KRC, then the observers' copies."""
+        start = time.perf_counter()
+        now = time.monotonic()
+        m = got.measurement
+        sec, nanosec = divmod(m.stamp_ns, NS_PER_S)
+        msg = JointStateView(sec=sec, nanosec=nanosec, frame_id=BASE_FRAME,
+                             name=FriRemoteLink.names, position=m.q,
+                             velocity=m.qd, effort=m.tau_msr)  # type: ignore[arg-type]
+        fri = self._fri
+        assert fri is not None  # the FRI cycle runs only with it
+        out = self._step_state(msg, now)
+        if out is None:  # refused: no answer, the KRC bridges the cycle or stops
+            fri.refused()
+            return
+        fri.endpoint.answer(got, out[0].tau_applied)
+        compute_s = time.perf_counter() - start
+        fri.publish(got, msg)
+        self._pub_command.publish(self._command_encoder.encode(sec, nanosec,
+                                                               out[0].tau_applied))
+        self._publish_state(msg, *out, compute_s)
+
+    def _step_state(self, msg: JointStateView, now: float
+                    ) -> tuple[SaipOutput, SaipTarget] | None:
+        """The step of one state, after the stream's rules; None if refused (counted)."""
+        p = self._params.current
         stamp = stamp_ns(msg)  # 1 kHz: integer ns, no rclpy Time per state
         session = self._cycle.session(stamp, now, p.state_timeout)
         try:
@@ -157,7 +221,7 @@ class SaipControllerNode(Node):
             q, qd = joint_state_arrays(msg, self._order)
         except RejectedInputError as exc:
             self._refuse(exc)
-            return
+            return None
         if session.restarted:
             self._stats.state_restarts += 1
             then = ("taking the new setpoint" if self._cycle.setpoints_waiting
@@ -166,12 +230,7 @@ class SaipControllerNode(Node):
                 f"joint states {'resumed' if session.resumed else 'jumped'} (stamp step "
                 f"{session.stamp_step_ns * 1e-9:.3f} s): {then}")
         result = self._cycle.step(session, stamp, now, q, qd, p)
-        out, target = result.output, result.target
-        self._pub_command.publish(self._command_encoder.encode(msg.sec, msg.nanosec,
-                                                               out.tau_applied))
-        compute_s = time.perf_counter() - start
-        self._publish_state(msg, out, target, compute_s)
-        self._stats.cycle(out, compute_s)
+        return result.output, result.target
 
     def _publish_state(self, msg: JointStateView, out: SaipOutput, target: SaipTarget,
                        compute_s: float) -> None:
@@ -182,6 +241,7 @@ class SaipControllerNode(Node):
         fields["target_pose"] = self._target_pose
         fields["compute_time"] = compute_s
         self._pub_state.publish(self._state_encoder.encode(msg.sec, msg.nanosec, fields))
+        self._stats.cycle(out, compute_s)
 
     # --- setpoints -------------------------------------------------------------------------
 
@@ -232,6 +292,8 @@ class SaipControllerNode(Node):
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = self._stats.report(now - self._last_report_wall, age, p.state_timeout)
+        if self._fri is not None:
+            msg.status.append(self._fri.diagnostic_status(self.get_name()))
         self._last_report_wall = now
         self._pub_diag.publish(msg)
 
