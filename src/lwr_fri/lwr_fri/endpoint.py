@@ -7,7 +7,8 @@ ros2_control runs a hardware interface in the controllers' process). Both receiv
 answer and summarize the link here, once.
 
 Receiving drains the socket: every datagram queued is judged (`RemoteSide`), only the newest
-valid one is used and the older valid ones count as ``superseded``. Answering sends one
+valid one is answered; the older valid ones count as ``superseded`` and come with it, for a
+caller that publishes every measurement. Answering sends one
 ``tFriCmdData`` (joint impedance, zero stiffness, ``addJntTrq``) to the address the
 measurement came from.
 """
@@ -35,11 +36,13 @@ LOG_PERIOD_S = 1.0  # refused datagrams: one warning per reason and period
 
 
 class Received(NamedTuple):
-    """The measurement to answer: when it was read (monotonic [s]) and who sent it."""
+    """The measurement to answer: when it was read (monotonic [s]) and who sent it; the older
+    measurements (with a velocity) it superseded, oldest first."""
 
     measurement: Measurement
     received: float
     sender: tuple[str, int]
+    superseded: tuple[Measurement, ...] = ()
 
 
 class Turnaround(NamedTuple):
@@ -79,6 +82,7 @@ class FriEndpoint:
             self._sock.close()
             raise ParameterError("listen_port", listen_port, f"cannot bind "
                                  f"{listen_host}:{listen_port}: {exc}") from exc
+        self.local_address: tuple[str, int] = self._sock.getsockname()  # port 0: the kernel's
         self._sock.setblocking(False)  # waits go through poll: no timeout syscalls per datagram
         self._poll = select.poll()
         self._poll.register(self._sock, select.POLLIN)
@@ -102,6 +106,7 @@ class FriEndpoint:
         datagram; every datagram read is judged and counted. A session's first measurement
         (no velocity yet, ``qd`` None) is returned too: it sets the KRC's state."""
         newest: Received | None = None
+        older: list[Measurement] = []
         wait_ms = wait_s * 1e3
         for _ in range(DRAIN_MAX):
             if not self._poll.poll(wait_ms):
@@ -124,10 +129,12 @@ class FriEndpoint:
                            f"{verdict.seq}, stamp {verdict.stamp_ns} ns")
             if newest is not None and newest.measurement.qd is not None:
                 self.superseded += 1
+                older.append(newest.measurement)
             newest = Received(verdict, received, sender)
-        if newest is not None:
-            self._note_state(newest.measurement)
-        return newest
+        if newest is None:
+            return None
+        self._note_state(newest.measurement)
+        return newest._replace(superseded=tuple(older)) if older else newest
 
     def answer(self, got: Received, tau: np.ndarray) -> None:
         """Send the torque [N*m] answering ``got``'s measurement to its sender."""

@@ -19,6 +19,7 @@ from lwr_fri.parameters import ENDPOINT_SCHEMA, FriEndpointParameters
 from saip_common.cdr import JointStateEncoder, JointStateView
 from saip_common.hot_loop import PUBLISH_QOS
 from saip_common.ros import ParameterBinding
+from saip_common.stamps import NS_PER_S
 from saip_msgs.msg import LinkStatus
 
 
@@ -54,8 +55,12 @@ class FriRemoteLink:
         self._unanswered += 1
 
     def publish(self, got: Received, msg: JointStateView) -> None:
-        """The observers' copy of the measurement ``msg`` (of ``got``), and the link status
-        when due."""
+        """The observers' copy of the measurement ``msg`` (of ``got``), after the ones it
+        superseded (unanswered, but measured: a bag misses none), and the link status when
+        due."""
+        for m in got.superseded:
+            sec, nanosec = divmod(m.stamp_ns, NS_PER_S)
+            self._pub_state.publish(self._encoder.encode(sec, nanosec, m.q, m.qd, m.tau_msr))
         self._pub_state.publish(self._encoder.encode(msg.sec, msg.nanosec, msg.position,
                                                      msg.velocity, msg.effort))
         if self._accepted % self._params.current.status_decimation == 0:

@@ -1,0 +1,112 @@
+"""FriEndpoint over loopback sockets, without ROS: a queue drained to its newest measurement
+(the older ones handed along), answers to the sender, refusals logged once per reason and
+second, and the KRC's mode changes (leaving COMMAND is a fault)."""
+
+from __future__ import annotations
+
+import socket
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from lwr_fri.endpoint import FriEndpoint
+from saip_common import fri_protocol as fri
+from saip_common.fri_protocol import FriState
+from saip_common.schema import ParameterError
+
+WAIT_S = 2.0  # generous: loopback datagrams arrive within microseconds
+
+
+def datagram(seq: int, state: FriState = FriState.COMMAND) -> bytes:
+    """A valid measurement of cycle ``seq`` (1 ms apart), positions moving 1 mrad a cycle."""
+    record = fri.new_msr()
+    record["head"]["sendSeqCount"] = seq
+    intf = record["intf"]
+    intf["timestamp"], intf["state"], intf["quality"] = seq * 0.001, state, 3
+    intf["desiredMsrSampleTime"] = intf["desiredCmdSampleTime"] = 0.001
+    record["data"]["msrJntPos"] = np.full(7, 0.001 * seq)
+    return record.tobytes()
+
+
+class Log:
+    """Collects what the endpoint logs, by level."""
+
+    def __init__(self) -> None:
+        self.lines: list[tuple[str, str]] = []
+
+    def info(self, message: str, **_: object) -> None:
+        self.lines.append(("info", message))
+
+    def warning(self, message: str, **_: object) -> None:
+        self.lines.append(("warning", message))
+
+    def error(self, message: str, **_: object) -> None:
+        self.lines.append(("error", message))
+
+
+@pytest.fixture
+def krc() -> Iterator[socket.socket]:
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    sock.settimeout(WAIT_S)
+    yield sock
+    sock.close()
+
+
+@pytest.fixture
+def log() -> Log:
+    return Log()
+
+
+@pytest.fixture
+def endpoint(krc: socket.socket, log: Log) -> Iterator[FriEndpoint]:
+    e = FriEndpoint("127.0.0.1", 0, "127.0.0.1", krc.getsockname()[1], log)
+    yield e
+    e.close()
+
+
+def test_a_queue_is_answered_at_its_newest_and_hands_the_older_measurements_along(
+    endpoint: FriEndpoint, krc: socket.socket, log: Log,
+) -> None:
+    for k in range(1, 5):  # a session's first (no velocity), then three with one
+        krc.sendto(datagram(k), endpoint.local_address)
+    got = endpoint.receive(WAIT_S)
+    while got is not None and got.measurement.seq < 4:  # the kernel may hand them over apart
+        got = endpoint.receive(WAIT_S)
+    assert got is not None and got.measurement.seq == 4
+    older = [m.seq for m in got.superseded]
+    assert older == sorted(older) and set(older) <= {2, 3}  # never the first: no velocity
+    assert endpoint.superseded >= len(older)
+    endpoint.answer(got, np.arange(7.0))
+    answer = fri.decode_cmd(krc.recv(65536))
+    assert int(answer["head"]["reflSeqCount"]) == 4
+    assert np.array_equal(answer["cmd"]["addJntTrq"], np.arange(7.0, dtype=np.float32))
+    assert endpoint.answered == 1
+    assert endpoint.turnaround().max >= 0.0
+    assert ("info", "KRC -> COMMAND") in log.lines
+
+
+def test_refusals_are_logged_once_per_reason_and_second_and_leaving_command_is_a_fault(
+    endpoint: FriEndpoint, krc: socket.socket, log: Log,
+) -> None:
+    good = datagram(1)
+    for raw in (good[:-4], good[:-4], good[:-4]):
+        krc.sendto(raw, endpoint.local_address)
+    krc.sendto(good, endpoint.local_address)
+    got = endpoint.receive(WAIT_S)
+    while got is None or got.measurement.seq != 1:
+        got = endpoint.receive(WAIT_S)
+    assert endpoint.remote.counts["wrong_size"] == 3
+    assert sum("refused (wrong_size)" in line for _, line in log.lines) == 1
+    krc.sendto(datagram(2, FriState.MONITOR), endpoint.local_address)
+    got = endpoint.receive(WAIT_S)
+    assert got is not None and got.measurement.state is FriState.MONITOR
+    assert endpoint.faults == 1
+    assert ("error", "KRC -> MONITOR (quality PERFECT)") in log.lines
+
+
+def test_a_port_in_use_is_refused_with_its_reason(endpoint: FriEndpoint, log: Log) -> None:
+    host, port = endpoint.local_address
+    with pytest.raises(ParameterError, match="cannot bind"):
+        FriEndpoint(host, port, "127.0.0.1", 0, log)
