@@ -126,7 +126,7 @@ class FriEndpoint:
                 continue
             if verdict.new_session:
                 self._log.info(f"KRC session from {sender[0]}:{sender[1]}: sendSeqCount "
-                           f"{verdict.seq}, stamp {verdict.stamp_ns} ns")
+                               f"{verdict.seq}, stamp {verdict.stamp_ns} ns")
             if newest is not None and newest.measurement.qd is not None:
                 self.superseded += 1
                 older.append(newest.measurement)
@@ -161,7 +161,7 @@ class FriEndpoint:
             return
         self._warned[refusal.reason] = now
         self._log.warning(f"datagram from {sender[0]}:{sender[1]} refused ({refusal.reason}): "
-                   f"{refusal.detail}; {self.remote.counts[refusal.reason]} so far")
+                          f"{refusal.detail}; {self.remote.counts[refusal.reason]} so far")
 
     def _note_state(self, m: Measurement) -> None:
         """The KRC's mode changes, logged once each; leaving COMMAND is a fault."""

@@ -44,8 +44,8 @@ from saip_common.cdr import (
 from saip_common.hot_loop import CYCLE_QOS, PUBLISH_QOS, GcPacer, HotSubscription, run_cycle_node
 from saip_common.ros import ParameterBinding
 from saip_common.stamps import NS_PER_S, stamp_ns
-from saip_controller.core import SCHEMA, RobotModel, SaipOutput, SaipParameters, SaipTarget
-from saip_controller.core.state_cycle import StateCycle
+from saip_controller.core import SCHEMA, RobotModel, SaipParameters, SaipTarget
+from saip_controller.core.state_cycle import CycleResult, StateCycle
 from saip_controller.core.trajectory import Plan
 from saip_controller.diagnostics import LoopStatistics
 from saip_controller.fri_link import FriRemoteLink
@@ -180,12 +180,12 @@ class SaipControllerNode(Node):
         except CdrError as exc:
             self._refuse(RejectedInputError("state_malformed", f"not a JointState: {exc}"))
             return
-        out = self._step_state(msg, now)
-        if out is None:
+        result = self._step_state(msg, now)
+        if result is None:
             return
         self._pub_command.publish(self._command_encoder.encode(msg.sec, msg.nanosec,
-                                                               out[0].tau_applied))
-        self._publish_state(msg, *out, time.perf_counter() - start)
+                                                               result.output.tau_applied))
+        self._publish_state(msg, result, time.perf_counter() - start)
 
     def _on_measurement(self, got: Received) -> None:
         """One FRI measurement: stepped, answered to the KRC, then the observers' copies."""
@@ -198,19 +198,18 @@ class SaipControllerNode(Node):
                              velocity=m.qd, effort=m.tau_msr)  # type: ignore[arg-type]
         fri = self._fri
         assert fri is not None  # the FRI cycle runs only with it
-        out = self._step_state(msg, now)
-        if out is None:  # refused: no answer, the KRC bridges the cycle or stops
+        result = self._step_state(msg, now)
+        if result is None:  # refused: no answer, the KRC bridges the cycle or stops
             fri.refused()
             return
-        fri.endpoint.answer(got, out[0].tau_applied)
+        tau = result.output.tau_applied
+        fri.endpoint.answer(got, tau)
         compute_s = time.perf_counter() - start
         fri.publish(got, msg)
-        self._pub_command.publish(self._command_encoder.encode(sec, nanosec,
-                                                               out[0].tau_applied))
-        self._publish_state(msg, *out, compute_s)
+        self._pub_command.publish(self._command_encoder.encode(sec, nanosec, tau))
+        self._publish_state(msg, result, compute_s)
 
-    def _step_state(self, msg: JointStateView, now: float
-                    ) -> tuple[SaipOutput, SaipTarget] | None:
+    def _step_state(self, msg: JointStateView, now: float) -> CycleResult | None:
         """The step of one state, after the stream's rules; None if refused (counted)."""
         p = self._params.current
         stamp = stamp_ns(msg)  # 1 kHz: integer ns, no rclpy Time per state
@@ -229,11 +228,12 @@ class SaipControllerNode(Node):
             self.get_logger().warning(
                 f"joint states {'resumed' if session.resumed else 'jumped'} (stamp step "
                 f"{session.stamp_step_ns * 1e-9:.3f} s): {then}")
-        result = self._cycle.step(session, stamp, now, q, qd, p)
-        return result.output, result.target
+        return self._cycle.step(session, stamp, now, q, qd, p)
 
-    def _publish_state(self, msg: JointStateView, out: SaipOutput, target: SaipTarget,
-                       compute_s: float) -> None:
+    def _publish_state(self, msg: JointStateView, result: CycleResult, compute_s: float
+                       ) -> None:
+        """The cycle's ``~/state``, and its figures into the diagnostics' window."""
+        out, target = result.output, result.target
         if target.H_d0 is not self._published_H_d0:  # converted once per target, not per cycle
             self._target_pose = pose_values(target.H_d0)
             self._published_H_d0 = target.H_d0
