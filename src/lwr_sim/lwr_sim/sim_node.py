@@ -75,6 +75,7 @@ from saip_msgs.msg import ContactStatus, LinkStatus, TorqueCommand
 from saip_msgs.srv import ApplyPush, SetPhantomPose
 
 NODE_NAME = "lwr_sim"
+REPEATS_MAX = 64  # answers taken at a slot at most (the rest wait for the next one)
 
 
 class LwrSimNode(Node):
@@ -229,13 +230,21 @@ class LwrSimNode(Node):
             self._pub_clock.publish(Clock(clock=self._stamp_msg()))
 
     def _take_repeats(self, until: float) -> None:
-        """Until the slot (monotonic ``until``), take what else comes: repeated or late answers,
-        each counted by the link."""
-        while ((remaining := until - time.monotonic()) > 0.0 and not self._stop.is_set()
-               and self.context.ok()):
-            msg = self._take(remaining)
-            if msg is not None:
-                self._on_command(msg)
+        """Sleep until the slot (monotonic ``until``), then take what else came: repeated or
+        late answers, each counted by the link (its latency as of now, at most a cycle more
+        than on arrival: it was late already).
+
+        Why a sleep: nothing is due before the slot, and a sleep costs this thread about a
+        third of a wait on the subscription (its wait set, built and torn down each time):
+        10-15 against 25-50 µs of CPU a cycle, probed at 1 kHz (docs/performance.md)."""
+        remaining = until - time.monotonic()
+        if remaining > 0.0:
+            time.sleep(remaining)
+        for _ in range(REPEATS_MAX):  # a flood of datagrams cannot hold the cycle here
+            msg = self._take(0.0)
+            if msg is None:
+                break
+            self._on_command(msg)
 
     def _close_cycle(self) -> CycleDecision:
         """Close the cycle and step the physics with the torque the link decides (`SimCycle`)."""
