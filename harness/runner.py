@@ -327,15 +327,17 @@ def _start_loop(procs: ProcessGroup, client: SystemClient, install: Path, clock_
     once in lockstep; then the controller, unless it is the remote side."""
     sim_args, controller_args, remote_args = args
     loop = []
-    if remote_args is not None or direct:
-        name, executable, remote_argv = (
-            ("saip_controller", installed_executable("saip_controller", install=install),
-             controller_args) if direct else
-            ("lwr_fri", installed_executable("lwr_fri", install=install), remote_args))
-        remote = procs.start(name, [executable, *remote_argv])  # type: ignore[list-item]
+
+    def start_listening(name: str, ros_args: list[str]) -> None:
+        remote = procs.start(name, [installed_executable(name, install=install), *ros_args])
         # its socket is bound before it creates the joint_states publisher (lwr_fri.endpoint)
         client.wait_for_publisher("/joint_states", name, 60.0, remote)
         loop.append(remote)
+
+    if direct:
+        start_listening("saip_controller", controller_args)
+    elif remote_args is not None:
+        start_listening("lwr_fri", remote_args)
     loop.append(procs.start("lwr_sim", [installed_executable("lwr_sim", install=install),
                                         *sim_args]))
     control = _SimControl(client)

@@ -14,6 +14,7 @@ from rclpy.parameter import Parameter
 from test_schema import SCHEMA, Example, Mode
 
 from saip_common.ros import ParameterBinding
+from saip_common.schema import ParameterError
 
 
 @pytest.fixture
@@ -67,3 +68,28 @@ def test_a_good_set_swaps_the_whole_snapshot(node: Node) -> None:
                                              Parameter("mode", value="fast")])
     assert result.successful
     assert (binding.current.gain, binding.current.mode) == (6.0, Mode.FAST)
+
+
+def _gain_at_most_5(p: Example) -> None:
+    if p.gain > 5.0:
+        raise ParameterError("gain", p.gain, "this node runs with at most 5")
+
+
+def test_the_nodes_constraint_refuses_a_change_the_schema_allows(node: Node) -> None:
+    binding = ParameterBinding(node, SCHEMA, constraint=_gain_at_most_5)
+    before = binding.current
+    (result,) = node.set_parameters([Parameter("gain", value=6.0)])
+    assert not result.successful and "at most 5" in result.reason
+    assert binding.current is before and node.get_parameter("gain").value == 4.0
+    (result,) = node.set_parameters([Parameter("gain", value=5.0)])
+    assert result.successful and binding.current.gain == 5.0
+
+
+def test_the_nodes_constraint_holds_at_start_up(node: Node) -> None:
+    other = Node("binding_test_start", context=node.context, start_parameter_services=False,
+                 parameter_overrides=[Parameter("gain", value=6.0)])
+    try:
+        with pytest.raises(ParameterError, match="at most 5"):
+            ParameterBinding(other, SCHEMA, constraint=_gain_at_most_5)
+    finally:
+        other.destroy_node()
