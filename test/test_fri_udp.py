@@ -252,26 +252,6 @@ def test_the_controller_as_the_remote_side_answers_its_krc_and_refuses_hostile_d
         krc.sock.close()
 
 
-def test_the_controller_as_the_remote_side_refuses_gravity_by_itself_at_start_up(
-    tmp_path: Path,
-) -> None:
-    isolate_this_process()
-    (port,) = free_udp_ports(1)
-    taken = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    taken.bind(("0.0.0.0", port))
-    try:
-        with ProcessGroup(tmp_path) as procs:
-            for args, reason in ((["gravity_compensation:=controller"], "the KRC compensates"),
-                                 ([f"listen_port:={port}"], "cannot bind")):
-                proc = procs.start("saip_controller", [
-                    installed_executable("saip_controller"), "--ros-args", "-p",
-                    "link:=fri_udp", *(a for item in args for a in ("-p", item))])
-                assert proc.wait(timeout_s=60.0) == 2
-                assert reason in proc.output(), proc.output()
-    finally:
-        taken.close()
-
-
 def _limits_hold(summary: dict) -> None:
     assert summary["energy_total_peak_over_e_max_j"] <= 1e-9
     assert summary["power_peak_over_p_max_w"] <= 1e-9
@@ -335,19 +315,31 @@ def test_the_loop_over_udp_runs_in_real_time(tmp_path: Path, link: str, cycle: f
     assert error.max() > 0.1 and error[-1] < 0.5 * error.max(), (error.max(), error[-1])
 
 
-def test_lwr_fri_refuses_bad_start_up_parameters_with_their_reason(tmp_path: Path) -> None:
+@pytest.mark.parametrize(("node", "base", "cases"), [
+    ("lwr_fri", [], [(["krc_host:=no-such-host.invalid"], "not a resolvable host"),
+                     (["listen_port:={port}"], "cannot bind"),
+                     (["answer_timeout:=-1.0"], "answer_timeout")]),
+    ("saip_controller", ["link:=fri_udp"], [
+        (["gravity_compensation:=controller"], "the KRC compensates gravity"),
+        (["listen_port:={port}"], "cannot bind"),
+        (["krc_host:=no-such-host.invalid"], "not a resolvable host")]),
+])
+def test_each_remote_side_refuses_bad_start_up_parameters_with_their_reason(
+    tmp_path: Path, node: str, base: list[str], cases: list[tuple[list[str], str]],
+) -> None:
+    """lwr_fri, and the controller as the remote side (which also refuses gravity by itself:
+    the KRC adds its own): exit 2 with the reason."""
     isolate_this_process()
     (port,) = free_udp_ports(1)
     taken = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     taken.bind(("0.0.0.0", port))
     try:
         with ProcessGroup(tmp_path) as procs:
-            for args, reason in ((["krc_host:=no-such-host.invalid"], "not a resolvable host"),
-                                 ([f"listen_port:={port}"], "cannot bind"),
-                                 (["answer_timeout:=-1.0"], "answer_timeout")):
-                proc = procs.start("lwr_fri", [installed_executable("lwr_fri"), "--ros-args",
-                                               *(a for item in args for a in ("-p", item))])
-                assert proc.wait(timeout_s=60.0) != 0
+            for args, reason in cases:
+                params = [*base, *(item.format(port=port) for item in args)]
+                proc = procs.start(node, [installed_executable(node), "--ros-args",
+                                          *(a for item in params for a in ("-p", item))])
+                assert proc.wait(timeout_s=60.0) == 2
                 assert reason in proc.output(), proc.output()
     finally:
         taken.close()

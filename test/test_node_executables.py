@@ -42,12 +42,21 @@ def test_parameter_from_command_line_then_get_and_set(
         assert proc.stop() == 0, proc.output()
 
 
-def test_invalid_start_up_parameter_is_refused_with_its_reason(tmp_path: Path) -> None:
+@pytest.mark.parametrize(("value", "reason"), [
+    ("tank_mode:=soft", "one of"),  # the schema's refusal
+    ("feedforward_energy_horizon:=-1.0", "out of range"),  # rclpy's range check
+])
+def test_invalid_start_up_parameter_is_refused_with_its_reason(tmp_path: Path, value: str,
+                                                               reason: str) -> None:
+    """Refused by the schema or by rclpy's own range check: exit 2, the reason, no
+    traceback."""
+    name = value.split(":=", maxsplit=1)[0]
     with ProcessGroup(tmp_path) as procs:
         proc = procs.start("controller", [installed_executable("saip_controller"),
-                                          "--ros-args", "-p", "tank_mode:=soft"])
-        assert proc.wait(timeout_s=60.0) != 0
-        assert "tank_mode" in proc.output() and "one of" in proc.output(), proc.output()
+                                          "--ros-args", "-p", value])
+        assert proc.wait(timeout_s=60.0) == 2
+        out = proc.output()
+        assert name in out and reason in out and "Traceback" not in out, out
 
 
 def test_shipped_parameter_files_load(tmp_path: Path) -> None:

@@ -26,6 +26,7 @@ from typing import Any, Protocol, TypeVar
 
 import rclpy
 from rclpy.callback_groups import CallbackGroup
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
@@ -211,8 +212,9 @@ def run_cycle_node(
     """The entry point both nodes share (what ``ros2 run`` starts).
 
     The cycle runs in the main thread and services on a `BackgroundExecutor`; SIGINT/SIGTERM
-    stop it cleanly. An invalid start-up parameter exits 2 with its reason; a cycle that
-    fails for any other reason exits 1 with its traceback, never leaving a silent node.
+    stop it cleanly. An invalid start-up parameter (the schema's or rclpy's range check)
+    exits 2 with its reason; a cycle that fails for any other reason exits 1 with its
+    traceback, never leaving a silent node.
     """
     faulthandler.enable()  # a fatal signal in a C extension prints every thread's stack
     rclpy.init(args=args)
@@ -228,7 +230,8 @@ def run_cycle_node(
         node.run()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ParameterError as exc:
+    except (ParameterError, InvalidParameterValueException) as exc:
+        # the schema's refusal, or rclpy's own range check of a start-up value: the reason
         rclpy.logging.get_logger(name).fatal(str(exc))
         code = 2
     except Exception:
