@@ -66,9 +66,9 @@ class Logger(Protocol):
 class FriEndpoint:
     """A bound UDP socket that judges the KRC's datagrams and sends the answers.
 
-    Logs one warning per refused datagram reason and second (a flood of one kind never hides
-    another), one line per new KRC session and per change of the KRC's mode (an error when it
-    leaves COMMAND, counted in ``faults``).
+    Logs where it listens once, one warning per refused datagram reason and second (a flood of
+    one kind never hides another), one line per new KRC session and per change of the KRC's
+    mode (an error when it leaves COMMAND, counted in ``faults``).
     """
 
     def __init__(self, listen_host: str, listen_port: int, krc_host: str, krc_port: int,
@@ -96,6 +96,8 @@ class FriEndpoint:
         self.superseded = 0  # valid measurements a newer one replaced before an answer
         self.answered = 0
         self.faults = 0  # the KRC left COMMAND
+        logger.info(f"FRI 1.0 remote side on {listen_host}:{self.local_address[1]} (UDP), "
+                    f"KRC {self.remote.krc_address}:{krc_port or 'any port'}")
 
     def close(self) -> None:
         """Release the socket."""

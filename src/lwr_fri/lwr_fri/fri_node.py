@@ -64,10 +64,6 @@ class LwrFriNode(Node):
                                        "duplicates", "unknown_stamps", "rejected"), 0)
         self._answered_stamp = -1
         self._stop = False
-        remote = self._endpoint.remote
-        self.get_logger().info(
-            f"FRI 1.0 remote side on {p.listen_host}:{p.listen_port} (UDP), KRC "
-            f"{remote.krc_address}:{p.krc_port or 'any port'}")
 
     def stop(self) -> None:
         """Make the cycle loop return (from another thread)."""

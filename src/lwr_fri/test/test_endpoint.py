@@ -69,21 +69,21 @@ def endpoint(krc: socket.socket, log: Log) -> Iterator[FriEndpoint]:
 def test_a_queue_is_answered_at_its_newest_and_hands_the_older_measurements_along(
     endpoint: FriEndpoint, krc: socket.socket, log: Log,
 ) -> None:
+    # Over loopback a datagram is in the receiving socket's queue when sendto returns, so the
+    # four are queued before the endpoint reads: one receive drains them all.
     for k in range(1, 5):  # a session's first (no velocity), then three with one
         krc.sendto(datagram(k), endpoint.local_address)
     got = endpoint.receive(WAIT_S)
-    while got is not None and got.measurement.seq < 4:  # the kernel may hand them over apart
-        got = endpoint.receive(WAIT_S)
     assert got is not None and got.measurement.seq == 4
-    older = [m.seq for m in got.superseded]
-    assert older == sorted(older) and set(older) <= {2, 3}  # never the first: no velocity
-    assert endpoint.superseded >= len(older)
+    assert [m.seq for m in got.superseded] == [2, 3]  # never the first: it has no velocity
+    assert endpoint.superseded == 2 and endpoint.remote.counts["accepted"] == 4
     endpoint.answer(got, np.arange(7.0))
     answer = fri.decode_cmd(krc.recv(65536))
     assert int(answer["head"]["reflSeqCount"]) == 4
     assert np.array_equal(answer["cmd"]["addJntTrq"], np.arange(7.0, dtype=np.float32))
     assert endpoint.answered == 1
-    assert endpoint.turnaround().max >= 0.0
+    turnaround = endpoint.turnaround()  # of the one answer: read -> sent
+    assert 0.0 < turnaround.p50 == turnaround.p99 == turnaround.max < WAIT_S
     assert ("info", "KRC -> COMMAND") in log.lines
 
 
@@ -94,9 +94,8 @@ def test_refusals_are_logged_once_per_reason_and_second_and_leaving_command_is_a
     for raw in (good[:-4], good[:-4], good[:-4]):
         krc.sendto(raw, endpoint.local_address)
     krc.sendto(good, endpoint.local_address)
-    got = endpoint.receive(WAIT_S)
-    while got is None or got.measurement.seq != 1:
-        got = endpoint.receive(WAIT_S)
+    got = endpoint.receive(WAIT_S)  # all four queued (above): the refused ones judged first
+    assert got is not None and got.measurement.seq == 1
     assert endpoint.remote.counts["wrong_size"] == 3
     assert sum("refused (wrong_size)" in line for _, line in log.lines) == 1
     krc.sendto(datagram(2, FriState.MONITOR), endpoint.local_address)

@@ -234,9 +234,10 @@ class LwrSimNode(Node):
         late answers, each counted by the link (its latency as of now, at most a cycle more
         than on arrival: it was late already).
 
-        Why a sleep: nothing is due before the slot, and a sleep costs this thread about a
-        third of a wait on the subscription (its wait set, built and torn down each time):
-        10-15 against 25-50 µs of CPU a cycle, probed at 1 kHz (docs/performance.md)."""
+        Why a sleep: nothing is due before the slot, and a wait on the subscription builds
+        and tears down its wait set each time: at 1 kHz a sleep and a 0.4 ms rest cost 20-32
+        µs of CPU an iteration, the wait set and the rest 39-71 (``python -m
+        harness.bench_wait``, docs/performance.md)."""
         remaining = until - time.monotonic()
         if remaining > 0.0:
             time.sleep(remaining)

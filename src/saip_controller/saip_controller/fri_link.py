@@ -39,9 +39,6 @@ class FriRemoteLink:
         self._encoder = JointStateEncoder(JOINT_NAMES, BASE_FRAME)
         self._accepted = 0
         self._unanswered = 0  # measurements with a velocity the controller refused
-        node.get_logger().info(
-            f"FRI 1.0 remote side on {p.listen_host}:{p.listen_port} (UDP), KRC "
-            f"{self.endpoint.remote.krc_address}:{p.krc_port or 'any port'}")
 
     def accept(self, got: Received) -> bool:
         """Whether to step this measurement: not a session's first (it has no velocity)."""
