@@ -71,6 +71,7 @@ from harness.processes import (
 from harness.scenario import Event, Reference, Scenario
 from harness.system import Collector, HarnessCallError, Newest, SystemClient
 from lwr_description import JOINT_NAMES
+from saip_bringup.demo_set import LINKS
 from saip_common.stamps import NS_PER_S, header_ns
 from saip_msgs.msg import LinkStatus, SaipState
 from saip_tools.record import node_name as record_node_name
@@ -97,7 +98,6 @@ CONNECT_ATTEMPTS, CONNECT_TIMEOUT_S = 6, 5.0
 RUN_ATTEMPTS = 3  # a lockstep run disturbed at its start or in its record is run again
 
 
-LINKS = ("dds", "fri_udp", "fri_udp_direct")
 
 
 class LinkNotReadyError(RuntimeError):
@@ -247,7 +247,7 @@ def _run_once(scenario: Scenario, out_dir: Path, clock_mode: str, install: Path 
     if bag.exists():
         raise FileExistsError(f"{bag} exists: remove it or choose another output")
     loop_record = out_dir / "loop_record.json" if clock_mode == "realtime" else None
-    args = _loop_args(scenario, clock_mode, loop_record, link)
+    args = loop_args(scenario, clock_mode, loop_record, link)
     # Real time: the recorder under SCHED_FIFO just below the loop ends, on the other CPU,
     # where permitted (as `make bench`); the loop ends place themselves (node parameters).
     rt = clock_mode == "realtime" and rt_permitted()
@@ -304,7 +304,7 @@ def _run_once(scenario: Scenario, out_dir: Path, clock_mode: str, install: Path 
                      link)
 
 
-def _loop_args(scenario: Scenario, clock_mode: str, loop_record: Path | None, link: str
+def loop_args(scenario: Scenario, clock_mode: str, loop_record: Path | None, link: str
                ) -> tuple[list[str], list[str], list[str] | None]:
     """``--ros-args`` of the simulator, the controller and (fri_udp) lwr_fri."""
     if link not in LINKS:

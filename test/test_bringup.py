@@ -14,9 +14,12 @@ import pytest
 import yaml
 from ament_index_python.packages import get_package_share_directory
 
-from harness.runner import node_args
+from harness.runner import loop_args
 from harness.scenario import DEFAULT_TOPICS, load_scenario
+from lwr_fri.parameters import FriEndpointParameters
+from lwr_sim.sim_parameters import SimParameters
 from saip_bringup.demo_set import (
+    LINKS,
     PROFILES_VARIABLE,
     DemoSetError,
     commands,
@@ -31,12 +34,17 @@ LAUNCH_FILES = ("sim_controller.launch.py", "sim_controller_recorder.launch.py")
 HAVE_LAUNCH = all(importlib.util.find_spec(m) is not None for m in ("launch", "launch_ros"))
 
 
+#: The runner's free UDP ports of one run; the node set meets at FRI's default ports instead.
+RUN_PORTS = frozenset({"fri_remote_port", "fri_krc_port", "listen_port", "krc_port"})
+
+
 def _parameters(ros_args: list[str]) -> dict[str, object]:
-    """``--ros-args -p name:=value ...`` back to values, as rcl parses them (YAML)."""
+    """``--ros-args -p name:=value ...`` back to values, as rcl parses them (YAML), but the
+    run's ports."""
     assert ros_args[0] == "--ros-args"
     pairs = [arg.split(":=", 1) for flag, arg in zip(ros_args[1::2], ros_args[2::2], strict=True)
              if flag == "-p"]
-    return {name: yaml.safe_load(value) for name, value in pairs}
+    return {name: yaml.safe_load(value) for name, value in pairs if name not in RUN_PORTS}
 
 
 def _repo_relative(params: dict[str, object]) -> dict[str, object]:
@@ -45,13 +53,34 @@ def _repo_relative(params: dict[str, object]) -> dict[str, object]:
             for k, v in params.items()}
 
 
+@pytest.mark.parametrize("link", LINKS)
 @pytest.mark.parametrize("scenario", SCENARIOS, ids=lambda p: p.stem)
-def test_the_node_set_is_the_one_make_demo_starts_in_real_time(scenario: Path) -> None:
-    sim_args, controller_args = node_args(load_scenario(scenario), "realtime")
-    nodes = demo_set(scenario, ROOT)
+def test_the_node_set_is_the_one_make_demo_starts_in_real_time(scenario: Path, link: str
+                                                               ) -> None:
+    sim_args, controller_args, remote_args = loop_args(load_scenario(scenario), "realtime",
+                                                       None, link)
+    nodes = demo_set(scenario, ROOT, link)
     assert nodes.sim == _repo_relative(_parameters(sim_args))
     assert nodes.controller == _repo_relative(_parameters(controller_args))
+    assert nodes.remote == (None if remote_args is None else _parameters(remote_args))
     assert nodes.topics == load_scenario(scenario).record
+
+
+def test_over_udp_the_nodes_meet_at_the_default_ports() -> None:
+    """The set passes no port: the simulated KRC's remote port is the one both remote sides
+    listen on by default, and they answer whatever port the KRC sends from."""
+
+    for link in ("fri_udp", "fri_udp_direct"):
+        nodes = demo_set(ROOT / "config" / "demo.yaml", ROOT, link)
+        given = {*nodes.sim, *nodes.controller, *(nodes.remote or {})}
+        assert not given & RUN_PORTS, link
+    assert SimParameters().fri_remote_port == FriEndpointParameters().listen_port
+    assert FriEndpointParameters().krc_port == 0  # any port of krc_host
+
+
+def test_an_unknown_link_is_refused_with_the_known_ones() -> None:
+    with pytest.raises(DemoSetError, match="'ethercat': one of dds, fri_udp, fri_udp_direct"):
+        demo_set(ROOT / "config" / "demo.yaml", ROOT, "ethercat")
 
 
 def test_default_topics_are_the_scenarios_and_a_bad_file_is_named(tmp_path: Path) -> None:
@@ -64,9 +93,10 @@ def test_default_topics_are_the_scenarios_and_a_bad_file_is_named(tmp_path: Path
         demo_set(tmp_path / "missing.yaml", ROOT)
 
 
-def test_the_readme_gives_the_generated_commands_without_launch_ros() -> None:
+@pytest.mark.parametrize("link", LINKS)
+def test_the_readme_gives_the_generated_commands_without_launch_ros(link: str) -> None:
     readme = (ROOT / "README.md").read_text()
-    for line in commands(demo_set(ROOT / "config" / "demo.yaml", Path("."))):
+    for line in commands(demo_set(ROOT / "config" / "demo.yaml", Path("."), link)):
         assert line in readme, line
 
 
@@ -84,8 +114,10 @@ def test_the_installed_config_is_the_repositorys() -> None:
 
 
 @pytest.mark.skipif(not HAVE_LAUNCH, reason="launch and launch_ros are not importable here")
+@pytest.mark.parametrize("link", LINKS)
 @pytest.mark.parametrize("name", LAUNCH_FILES)
-def test_each_launch_description_loads_and_starts_the_demo_set(name: str, tmp_path: Path) -> None:
+def test_each_launch_description_loads_and_starts_the_demo_set(name: str, link: str,
+                                                               tmp_path: Path) -> None:
     from launch import LaunchContext, LaunchDescription  # noqa: PLC0415 - only where installed
     from launch.actions import (  # noqa: PLC0415
         DeclareLaunchArgument,
@@ -102,7 +134,7 @@ def test_each_launch_description_loads_and_starts_the_demo_set(name: str, tmp_pa
     share = Path(get_package_share_directory("saip_bringup"))
     context = LaunchContext()
     context.launch_configurations.update({"scenario": str(share / "config" / "demo.yaml"),
-                                          "bag": str(tmp_path / "bag")})
+                                          "link": link, "bag": str(tmp_path / "bag")})
 
     def started(description: LaunchDescription) -> list[object]:
         """What the description starts: its opaque functions run, its includes followed."""
@@ -118,15 +150,20 @@ def test_each_launch_description_loads_and_starts_the_demo_set(name: str, tmp_pa
     description = get_launch_description_from_python_launch_file(str(share / "launch" / name))
     arguments = {a.name: a for a in description.entities if isinstance(a, DeclareLaunchArgument)}
     assert Path(arguments["scenario"].default_value[0].text) == share / "config" / "demo.yaml"
+    assert [s.text for s in arguments["link"].default_value] == ["dds"]
+    assert arguments["link"].choices == list(LINKS)
     (profile,) = [a for a in description.entities if isinstance(a, SetEnvironmentVariable)]
     assert [s.text for s in profile.name] == [PROFILES_VARIABLE]
     assert [s.text for s in profile.value] == [fastdds_profile(os.environ, share)]
     actions = started(description)
     nodes = [n for n in actions if isinstance(n, Node)]
+    expected = demo_set(share / "config" / "demo.yaml", share, link)
+    remote = [] if expected.remote is None else [("lwr_fri", "lwr_fri", expected.remote)]
+    started_set = [*remote, ("lwr_sim", "lwr_sim", expected.sim),
+                   ("saip_controller", "saip_controller", expected.controller)]
     assert [(n.node_package, n.node_executable) for n in nodes] == [
-        ("lwr_sim", "lwr_sim"), ("saip_controller", "saip_controller")]
-    expected = demo_set(share / "config" / "demo.yaml", share)
-    for node, params in zip(nodes, (expected.sim, expected.controller), strict=True):
+        (package, executable) for package, executable, _ in started_set]
+    for node, (*_, params) in zip(nodes, started_set, strict=True):
         assert _launched_parameters(node, context) == params, node.node_executable
     recorders = [a for a in actions if isinstance(a, ExecuteProcess) and not isinstance(a, Node)]
     if name == "sim_controller.launch.py":

@@ -2,11 +2,11 @@
 
 The launch files (``launch/*.launch.py``) and the README's commands without ``launch_ros``
 both come from here, so they start the nodes exactly as ``harness.demo`` does in real time
-(``harness.runner.node_args``; test/test_bringup.py checks that they agree): the scenario's
+(``harness.runner.loop_args``; test/test_bringup.py checks that they agree): the scenario's
 ``sim:`` and ``controller:`` parameters (config/demo.yaml by default), the real-time clock,
-and each loop end on its own CPU unless the scenario places it. The scenario's timed events
-are not played: that is the demo driver's job (``python -m harness.demo``), or yours by hand.
-ROS-free: only PyYAML.
+and each loop end on its own CPU unless the scenario places it; over one of the `LINKS`. The
+scenario's timed events are not played: that is the demo driver's job
+(``python -m harness.demo``), or yours by hand. ROS-free: only PyYAML.
 """
 
 from __future__ import annotations
@@ -23,6 +23,10 @@ if TYPE_CHECKING:
 
 #: The CPUs of the loop ends in real time, as ``make bench`` measured best (harness.processes).
 SIM_CPU, CONTROLLER_CPU = 0, 1
+#: The loop's links, as ``make demo LINK=...`` names them: ROS topics; the simulator playing the
+#: KRC of FRI 1.0 over UDP to ``lwr_fri``; the same datagrams answered by the controller itself
+#: (its ``link:=fri_udp``). Over UDP the nodes meet at FRI's default ports (49938 on this host).
+LINKS = ("dds", "fri_udp", "fri_udp_direct")
 #: What a scenario records when it does not say (also harness.scenario.DEFAULT_TOPICS).
 RECORDED_TOPICS = (
     "/joint_states",
@@ -54,11 +58,13 @@ class DemoSetError(ValueError):
 
 @dataclass(frozen=True)
 class DemoSet:
-    """Parameters of lwr_sim and saip_controller by name, and the topics to record."""
+    """Parameters of lwr_sim and saip_controller by name, the topics to record, and the
+    parameters of lwr_fri when it is the remote side (link ``fri_udp``; else None)."""
 
     sim: dict[str, Any]
     controller: dict[str, Any]
     topics: tuple[str, ...]
+    remote: dict[str, Any] | None = None
 
 
 def _mapping(scenario: Path, raw: object, key: str) -> dict[str, Any]:
@@ -78,13 +84,16 @@ def _resolve_files(params: dict[str, Any], root: Path) -> dict[str, Any]:
             for name, value in params.items()}
 
 
-def demo_set(scenario: Path, root: Path) -> DemoSet:
+def demo_set(scenario: Path, root: Path, link: str = "dds") -> DemoSet:
     """The node set of ``scenario`` (a scenario file, harness/scenario.py's format) in real
-    time; ``root`` is the directory its relative file parameters are relative to.
+    time over ``link`` (`LINKS`); ``root`` is the directory its relative file parameters are
+    relative to.
 
     Raises:
-        DemoSetError: the file is missing or not a scenario mapping.
+        DemoSetError: the file is missing or not a scenario mapping, or the link is unknown.
     """
+    if link not in LINKS:
+        raise DemoSetError(f"link {link!r}: one of {', '.join(LINKS)}")
     try:
         raw = yaml.safe_load(scenario.read_text())
     except (OSError, yaml.YAMLError) as exc:
@@ -97,9 +106,16 @@ def demo_set(scenario: Path, root: Path) -> DemoSet:
     # lwr_sim is the run's clock: the controller stamps /diagnostics on it, as in every run
     # of the harness (one clock per run)
     controller["use_sim_time"] = True
+    remote = None
+    if link != "dds":  # the simulator as the KRC, to the default remote port on this host
+        sim["link"] = "fri_udp"
+    if link == "fri_udp_direct":
+        controller["link"] = "fri_udp"
+    elif link == "fri_udp":  # a third process in the cycle: on the controller's CPU
+        remote = {"cpu_affinity": controller["cpu_affinity"]}
     record = raw.get("record") if isinstance(raw, dict) else None
     return DemoSet(_resolve_files(sim, root), _resolve_files(controller, root),
-                   tuple(record) if record else RECORDED_TOPICS)
+                   tuple(record) if record else RECORDED_TOPICS, remote)
 
 
 def _ros_args(params: dict[str, Any]) -> list[str]:
@@ -111,8 +127,12 @@ def _ros_args(params: dict[str, Any]) -> list[str]:
 
 
 def commands(nodes: DemoSet, bag: str = "out/mybag") -> list[str]:
-    """The same set as shell commands, one process each, for a system without launch_ros."""
-    lines = [["ros2", "run", "lwr_sim", "lwr_sim", *_ros_args(nodes.sim)],
+    """The same set as shell commands, one process each, for a system without launch_ros: the
+    remote side first (lwr_fri, when it is one), then the simulator, the controller, the bag."""
+    remote = ([] if nodes.remote is None else
+              [["ros2", "run", "lwr_fri", "lwr_fri", *_ros_args(nodes.remote)]])
+    lines = [*remote,
+             ["ros2", "run", "lwr_sim", "lwr_sim", *_ros_args(nodes.sim)],
              ["ros2", "run", "saip_controller", "saip_controller", *_ros_args(nodes.controller)],
              ["ros2", "bag", "record", "-s", "mcap", "--use-sim-time", "-o", bag,
               *nodes.topics]]
