@@ -212,9 +212,10 @@ def loop_args(rt: bool, cpu: int, extra: list[str]) -> list[str]:
 def run_system(out: Path, duration_s: float, rt: bool, record_all: bool,
                loop_cpus: tuple[int, int], recorder_cpu: int | None,
                node_params: list[str], sim_params: list[str],
-               controller_params: list[str], link: str = "dds") -> dict[str, object]:
+               controller_params: list[str], link: str = "dds",
+               remote_cpu: int | None = None) -> dict[str, object]:
     """The loop's processes over ``link`` for duration_s; figures from the sim's record and
-    the bag."""
+    the bag. ``remote_cpu``: lwr_fri's (link fri_udp; None: the controller's)."""
     (out / "logs").mkdir(parents=True, exist_ok=True)
     record_file, bag = out / "sim_record.json", out / "bag"
     shutil.rmtree(bag, ignore_errors=True)
@@ -224,6 +225,8 @@ def run_system(out: Path, duration_s: float, rt: bool, record_all: bool,
     topics = ["-a"] if record_all else list(BAG_TOPICS)
     with ProcessGroup(out / "logs", os.environ) as procs, SystemClient("bench_driver") as client:
         sim_cpu, controller_cpu = loop_cpus
+        if remote_cpu is None:
+            remote_cpu = controller_cpu
         sim_link: list[str] = []
         remote = None
         if link == "fri_udp":  # the remote side listening before the simulator sends
@@ -232,7 +235,7 @@ def run_system(out: Path, duration_s: float, rt: bool, record_all: bool,
             remote = procs.start("lwr_fri", [installed_executable("lwr_fri"), "--ros-args",
                                              "-p", f"listen_port:={remote_port}",
                                              "-p", f"krc_port:={krc_port}",
-                                             *loop_args(rt, controller_cpu, [])])
+                                             *loop_args(rt, remote_cpu, [])])
             # its socket is bound before it creates its publishers (lwr_fri.fri_node)
             client.wait_for_publisher("/joint_states", "lwr_fri", 60.0, remote)
         direct: list[str] = []
@@ -285,7 +288,7 @@ def run_system(out: Path, duration_s: float, rt: bool, record_all: bool,
         "processes": {name: stats.summary(name, cycles / record["wall_s"])
                       for name in stats.samples},
         "scheduling": {"sim_cpu": sim_cpu, "controller_cpu": controller_cpu,
-                       "recorder_cpu": recorder_cpu, "lwr_fri_cpu": controller_cpu if remote
+                       "recorder_cpu": recorder_cpu, "lwr_fri_cpu": remote_cpu if remote
                        else None, "loop_priority": RT_PRIORITY if rt else 0,
                        "recorder_priority": RECORDER_RT_PRIORITY if rt else 0},
         "node_params": {"both": node_params, "lwr_sim": sim_params,
@@ -506,6 +509,8 @@ def main() -> None:
     parser.add_argument("--no-rt", action="store_true", help="default scheduling")
     parser.add_argument("--loop-cpus", type=int, nargs=2, default=(SIM_CPU, CONTROLLER_CPU),
                         metavar=("SIM", "CONTROLLER"), help="CPU of each loop end (-1: any)")
+    parser.add_argument("--remote-cpu", type=int, default=None,
+                        help="lwr_fri's CPU (link fri_udp; default: the controller's)")
     parser.add_argument("--recorder-cpu", type=int, default=-1 if RECORDER_CPU is None
                         else RECORDER_CPU, help="-1: any")
     parser.add_argument("--floor-duration", type=float, default=20.0)
@@ -534,7 +539,7 @@ def main() -> None:
                              args.record_all, tuple(args.loop_cpus),
                              None if args.recorder_cpu < 0 else args.recorder_cpu,
                              args.node_param, args.sim_param, args.controller_param,
-                             link)
+                             link, args.remote_cpu)
             for i, link in enumerate(dict.fromkeys(args.link))}
     result = runs.pop(args.link[0])
     for link, other in runs.items():
