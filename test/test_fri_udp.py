@@ -257,23 +257,29 @@ def _limits_hold(summary: dict) -> None:
     assert summary["power_peak_over_p_max_w"] <= 1e-9
 
 
+@pytest.fixture(scope="module")
+def dds_demo_summary() -> dict:
+    """The demo's summary over DDS, once for both links: the offline runner's, the torques of a
+    DDS lockstep run bit for bit from its first answered state 1 on (test_experiments), in a
+    tenth of its wall time."""
+    offline = run_offline(load_scenario(REPO_ROOT / "config" / "demo.yaml"),
+                          first_answer_cycle=1, on_progress=lambda _: None)
+    return run_summary(offline.series, offline.event_cycles)
+
+
 @pytest.mark.parametrize("link", ["fri_udp", "fri_udp_direct"])
 def test_the_demo_in_lockstep_over_udp_gives_the_energies_and_limits_of_dds(
-    tmp_path: Path, link: str,
+    tmp_path: Path, link: str, dds_demo_summary: dict,
 ) -> None:
     """Not bit for bit: FRI carries float32 positions and no velocity (the remote side
     differentiates), so the runs differ by rounding; contact and energies agree to 1e-3 or
-    better, through lwr_fri or with the controller as the remote side.
-
-    The DDS side is the offline runner's: the torques of a DDS lockstep run, bit for bit, from
-    its first answered state 1 on (test_experiments), in a tenth of its wall time."""
+    better, through lwr_fri or with the controller as the remote side."""
     isolate_this_process()
     scenario = load_scenario(REPO_ROOT / "config" / "demo.yaml")
     result = run_scenario(scenario, tmp_path / link, "lockstep", on_progress=lambda _: None,
                           link=link)
     udp = run_summary(read_bag(result.bag), result.event_cycles)
-    offline = run_offline(scenario, first_answer_cycle=1, on_progress=lambda _: None)
-    dds = run_summary(offline.series, offline.event_cycles)
+    dds = dds_demo_summary
     for s in (dds, udp):
         _limits_hold(s)
     assert udp["events"] == dds["events"]
