@@ -98,8 +98,6 @@ CONNECT_ATTEMPTS, CONNECT_TIMEOUT_S = 6, 5.0
 RUN_ATTEMPTS = 3  # a lockstep run disturbed at its start or in its record is run again
 
 
-
-
 class LinkNotReadyError(RuntimeError):
     """The FRI link never entered command mode: says what its quality figures were."""
 
