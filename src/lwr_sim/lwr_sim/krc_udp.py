@@ -58,12 +58,20 @@ class KrcModel:
         root = m.body_rootid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, BASE_FRAME)]
         self._bodies = [b for b in range(1, m.nbody) if m.body_rootid[b] == root]
         self._full = np.zeros((m.nv, m.nv))
-        n = len(self._dofs)  # the arm's block of M: a slice when its dofs come first (cheaper)
-        self._arm = ((slice(0, n), slice(0, n)) if np.array_equal(self._dofs, np.arange(n))
-                     else np.ix_(self._dofs, self._dofs))
+        # The arm's dofs and bodies as slices where they are contiguous (the usual scene:
+        # the arm first), fancy indices otherwise: a slice is a view, ~1 µs cheaper a use.
+        n = len(self._dofs)
+        first = np.array_equal(self._dofs, np.arange(n))
+        self._dof = slice(0, n) if first else self._dofs
+        self._arm = (slice(0, n), slice(0, n)) if first else np.ix_(self._dofs, self._dofs)
+        b0 = self._bodies[0]
+        self._body = (slice(b0, b0 + len(self._bodies))
+                      if self._bodies == list(range(b0, b0 + len(self._bodies)))
+                      else self._bodies)
         self._jacp = np.zeros((3, m.nv))
         self._jacr = np.zeros((3, m.nv))
         self._jac_com = np.zeros((3, m.nv))
+        self._frame = np.zeros((3, 4))
 
     def mass_matrix(self) -> Array:
         m, d = self._world.model, self._world.data
@@ -77,23 +85,26 @@ class KrcModel:
         that sum is its ``qfrc_gravcomp``, already computed for the step: taken from there (the
         sum costs ~30 µs of Python a cycle)."""
         m, d = self._world.model, self._world.data
-        if np.all(m.body_gravcomp[self._bodies] == 1.0):
-            return d.qfrc_gravcomp[self._dofs]
+        if m.body_gravcomp[self._body].min() == 1.0:  # gravcomp ∈ [0, 1]: all of them 1
+            return d.qfrc_gravcomp[self._dof]
         force = np.zeros(m.nv)
         for b in self._bodies:
             mujoco.mj_jacBodyCom(m, d, self._jac_com, None, b)
             force -= m.body_mass[b] * (m.opt.gravity @ self._jac_com)
-        return force[self._dofs]
+        return force[self._dof]
 
     def jacobian(self) -> Array:
         m, d = self._world.model, self._world.data
         mujoco.mj_jacSite(m, d, self._jacp, self._jacr, self._site)
-        return np.vstack((self._jacp[:, self._dofs], self._jacr[::-1][:, self._dofs]))
+        return np.concatenate((self._jacp[:, self._dof], self._jacr[::-1, self._dof]))
 
     def tool_frame(self) -> Array:
-        """The tool frame [R | p] (3x4, row major, p in m) in the base frame."""
+        """The tool frame [R | p] (3x4, row major, p in m) in the base frame; a buffer that the
+        next call overwrites (the datagram copies it at once)."""
         position, rotation = self._world.tool_pose()
-        return np.hstack((rotation, position[:, None]))
+        self._frame[:, :3] = rotation
+        self._frame[:, 3] = position
+        return self._frame
 
 
 class Command(NamedTuple):
@@ -142,8 +153,8 @@ class KrcUdpLink:
     def prepare(self, stamp: Hashable, t: float, sample: JointSample,
                 stats: InterfaceStatistics, braking: bool) -> None:
         """Build the measurement datagram of the state ``stamp`` at simulated time ``t`` [s];
-        `send` sends it. Apart, so that the KRC's own work (its model, ~25 µs) is not counted
-        in the remote side's latency."""
+        `send` sends it. Apart, so that the KRC's own work (its model) is done before the
+        cycle's slot, not between the slot and the send (`LwrSimNode._prepare_datagram`)."""
         seq = self._seq = (self._seq + 1) & 0xFFFF
         self._stamps[seq] = stamp
         self._stamps.pop((seq - 1000) & 0xFFFF, None)

@@ -306,8 +306,8 @@ class LwrSimNode(Node):
         """The KRC's datagram of the state about to go out (call with the lock held).
 
         Built as soon as the cycle closes, not at the slot: its model work (M, G, the
-        Jacobian; 37 µs back to back, 83 µs with a 1 ms sleep before each, p50, this machine)
-        delayed the state past its slot and took that time from the remote side's cycle. The
+        Jacobian; about 70 µs at 1 kHz here, docs/performance.md) delayed the state past its
+        slot and took that time from the remote side's cycle. The
         statistics it carries are the link's as of the close; answers taken at the slot
         (`_take_repeats`) show in the next datagram's."""
         assert self._krc is not None
