@@ -85,7 +85,7 @@ class KrcModel:
         that sum is its ``qfrc_gravcomp``, already computed for the step: taken from there (the
         sum costs ~30 µs of Python a cycle)."""
         m, d = self._world.model, self._world.data
-        if m.body_gravcomp[self._body].min() == 1.0:  # gravcomp ∈ [0, 1]: all of them 1
+        if (m.body_gravcomp[self._body] == 1.0).all():
             return d.qfrc_gravcomp[self._dof]
         force = np.zeros(m.nv)
         for b in self._bodies:
