@@ -153,7 +153,7 @@ def test_lwr_fri_answers_its_krc_and_refuses_every_hostile_datagram(tmp_path: Pa
         with pytest.raises(TimeoutError):
             foreign.recv(65536)  # and nothing went to the foreign sender
         k += 1
-        for _ in range(100):  # a flood (> DRAIN_MAX) from the foreign sender: once it is over,
+        for _ in range(100):  # a flood from the foreign sender: once it is over,
             krc.send(measurement(k, k * 0.001), foreign)  # the stream goes on
         time.sleep(1.0)
         assert krc.cycle(k, k * 0.001, effort) is not None

@@ -30,7 +30,17 @@ from saip_common.percentiles import nearest_rank
 from saip_common.schema import ParameterError
 
 RECV_BYTES = 65536  # any UDP datagram whole, so that a wrong size is reported as it came
-DRAIN_MAX = 64  # datagrams judged per call at most (the rest wait in the socket buffer)
+# Datagrams judged per call at most (the rest wait in the socket buffer): more than the buffer
+# holds, so that after a stall the whole backlog is judged and the newest answered at once
+# (with 64, the answers went to measurements up to 64 ms old until the backlog was worked
+# off, and the link's quality stayed UNACCEPTABLE for seconds); a flood from the KRC's address
+# holds a call for at most this many judgements (~20 µs each).
+DRAIN_MAX = 4096
+# The socket's receive buffer, asked for (Linux caps the request at net.core.rmem_max and
+# doubles it): the measurements a stalled remote side finds queued instead of lost. The
+# default 208 KiB holds 92 tFriMsrData (92 ms at 1 kHz); 4 MiB asked for hold over 3 s.
+RECEIVE_BUFFER_BYTES = 4 << 20
+QUEUED_BYTES = 2315  # buffer bytes one queued tFriMsrData takes (212 992 hold 92; Linux x86-64)
 TURNAROUND_WINDOW = 100  # measurements whose turnaround the link summary covers
 LOG_PERIOD_S = 1.0  # refused datagrams: one warning per reason and period
 
@@ -83,6 +93,8 @@ class FriEndpoint:
             raise ParameterError("listen_port", listen_port, f"cannot bind "
                                  f"{listen_host}:{listen_port}: {exc}") from exc
         self.local_address: tuple[str, int] = self._sock.getsockname()  # port 0: the kernel's
+        self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER_BYTES)
+        self.receive_buffer_bytes = self._sock.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF)
         self._sock.setblocking(False)  # waits go through poll: no timeout syscalls per datagram
         self._poll = select.poll()
         self._poll.register(self._sock, select.POLLIN)
@@ -98,6 +110,12 @@ class FriEndpoint:
         self.faults = 0  # the KRC left COMMAND
         logger.info(f"FRI 1.0 remote side on {listen_host}:{self.local_address[1]} (UDP), "
                     f"KRC {self.remote.krc_address}:{krc_port or 'any port'}")
+        if self.receive_buffer_bytes < 2 * RECEIVE_BUFFER_BYTES:  # capped by rmem_max
+            logger.warning(
+                f"receive buffer {self.receive_buffer_bytes} bytes (net.core.rmem_max): a "
+                f"stall of this process longer than about "
+                f"{self.receive_buffer_bytes // QUEUED_BYTES} cycles loses measurements; "
+                f"sysctl net.core.rmem_max={RECEIVE_BUFFER_BYTES} keeps over 3 s of them")
 
     def close(self) -> None:
         """Release the socket."""

@@ -1,6 +1,7 @@
 """FriEndpoint over loopback sockets, without ROS: a queue drained to its newest measurement
 (the older ones handed along), answers to the sender, refusals logged once per reason and
-second, and the KRC's mode changes (leaving COMMAND is a fault)."""
+second, the KRC's mode changes (leaving COMMAND is a fault), and a receive buffer that holds a
+second's stall."""
 
 from __future__ import annotations
 
@@ -10,7 +11,8 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
-from lwr_fri.endpoint import FriEndpoint
+from lwr_fri import endpoint as endpoint_module
+from lwr_fri.endpoint import RECEIVE_BUFFER_BYTES, FriEndpoint
 from saip_common import fri_protocol as fri
 from saip_common.fri_protocol import FriState
 from saip_common.schema import ParameterError
@@ -109,3 +111,34 @@ def test_a_port_in_use_is_refused_with_its_reason(endpoint: FriEndpoint, log: Lo
     host, port = endpoint.local_address
     with pytest.raises(ParameterError, match="cannot bind"):
         FriEndpoint(host, port, "127.0.0.1", 0, log)
+
+
+def rmem_max() -> int:
+    with open("/proc/sys/net/core/rmem_max") as f:
+        return int(f.read())
+
+
+@pytest.mark.skipif(rmem_max() < RECEIVE_BUFFER_BYTES,
+                    reason="net.core.rmem_max caps the receive buffer here")
+def test_a_stall_of_a_second_loses_no_measurement(endpoint: FriEndpoint, krc: socket.socket,
+                                                  log: Log) -> None:
+    """A second of 1 kHz measurements queued while the remote side does not read (at
+    Linux's default buffer, 92 would remain): every one is judged once it reads again."""
+    for k in range(1, 1001):
+        krc.sendto(datagram(k), endpoint.local_address)
+    seen = []
+    while (got := endpoint.receive(0.0)) is not None:
+        seen += [m.seq for m in got.superseded] + [got.measurement.seq]
+    assert seen == list(range(2, 1001))  # the session's first has no velocity: not handed on
+    assert endpoint.remote.counts["accepted"] == 1000
+    assert not any(level == "warning" for level, _ in log.lines)
+
+
+def test_a_capped_receive_buffer_is_warned_about_with_the_fix(
+    krc: socket.socket, log: Log, monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setattr(endpoint_module, "RECEIVE_BUFFER_BYTES", rmem_max() + 4096)
+    e = FriEndpoint("127.0.0.1", 0, "127.0.0.1", krc.getsockname()[1], log)
+    e.close()
+    (warning,) = [m for level, m in log.lines if level == "warning"]
+    assert "net.core.rmem_max" in warning and f"{rmem_max() + 4096}" in warning

@@ -8,6 +8,8 @@ parameters, and the observers' topics the DDS loop has from lwr_sim or lwr_fri:
 
 from __future__ import annotations
 
+from collections import deque
+
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -16,11 +18,19 @@ from lwr_description import BASE_FRAME, JOINT_NAMES
 from lwr_fri.endpoint import FriEndpoint, Received
 from lwr_fri.link_status import datagram_status, link_status_msg
 from lwr_fri.parameters import ENDPOINT_SCHEMA, FriEndpointParameters
+from lwr_fri.remote import Measurement
 from saip_common.cdr import JointStateEncoder, JointStateView
 from saip_common.hot_loop import PUBLISH_QOS
 from saip_common.ros import ParameterBinding
 from saip_common.stamps import NS_PER_S
 from saip_msgs.msg import LinkStatus
+
+# Observers' copies of measurements published per cycle at most, after the answer: one a cycle
+# as a rule; after a stall, whose whole backlog the endpoint judges at once, the superseded
+# measurements go out over the next cycles (4 more a cycle) instead of delaying them. All of
+# them in stamp order, none dropped. (All at once, the ~350 copies of a 0.35 s stall held the
+# next cycles: COMMAND came back 0.6-1.6 s after the resume; 5 a cycle: 0.2 s, docs/performance.md.)
+COPIES_PER_CYCLE = 5
 
 
 class FriRemoteLink:
@@ -39,6 +49,7 @@ class FriRemoteLink:
         self._encoder = JointStateEncoder(JOINT_NAMES, BASE_FRAME)
         self._accepted = 0
         self._unanswered = 0  # measurements with a velocity the controller refused
+        self._copies: deque[Measurement] = deque()  # measured, not yet published, in order
 
     def accept(self, got: Received) -> bool:
         """Whether to step this measurement: not a session's first (it has no velocity)."""
@@ -52,14 +63,15 @@ class FriRemoteLink:
         self._unanswered += 1
 
     def publish(self, got: Received, msg: JointStateView) -> None:
-        """The observers' copy of the measurement ``msg`` (of ``got``), after the ones it
-        superseded (unanswered, but measured: a bag misses none), and the link status when
-        due."""
-        for m in got.superseded:
+        """The observers' copies: ``got``'s measurement (``msg``) after the ones it superseded
+        (unanswered, but measured: a bag misses none), at most `COPIES_PER_CYCLE` a cycle;
+        and the link status when due."""
+        self._copies.extend(got.superseded)
+        self._copies.append(got.measurement)
+        for _ in range(min(COPIES_PER_CYCLE, len(self._copies))):
+            m = self._copies.popleft()
             sec, nanosec = divmod(m.stamp_ns, NS_PER_S)
             self._pub_state.publish(self._encoder.encode(sec, nanosec, m.q, m.qd, m.tau_msr))
-        self._pub_state.publish(self._encoder.encode(msg.sec, msg.nanosec, msg.position,
-                                                     msg.velocity, msg.effort))
         if self._accepted % self._params.current.status_decimation == 0:
             e = self.endpoint
             self._pub_status.publish(link_status_msg(
