@@ -97,10 +97,10 @@ class LwrSimNode(Node):
         self._paused = False
         self._steps_requested = 0
         self._stop = threading.Event()
-        self._reset_link(self._world.reset())
-
         self._krc = (KrcUdpLink(p, self._world, warn=self._warn_throttled)
                      if p.link == "fri_udp" else None)
+        self._reset_link(self._world.reset())
+
         observed = "~/krc/" if self._krc is not None else ""  # the remote side has the names
         self._pub_state = self.create_publisher(JointState, f"{observed}joint_states",
                                                 PUBLISH_QOS)
@@ -178,7 +178,8 @@ class LwrSimNode(Node):
         self._sim = SimCycle(self._world, self._params.current, result)
         self._contacts = PeakWindow()
         self._observation = self._observe_if_needed()
-        self._datagram_ready = False  # the KRC's datagram of the new session's first state
+        if self._krc is not None:  # the datagram of the new session's first state
+            self._prepare_datagram()
         self.record = LoopRecord(self._params.current.cycle_time)
         self._record_base: dict[str, int] | None = None  # link counters when recording began
 
@@ -290,31 +291,27 @@ class LwrSimNode(Node):
         r = self._sim.sample
         stamp = self._sim.stamp
         with self._lock:
-            if self._krc is not None and not self._datagram_ready:  # the first, or a reset
-                self._prepare_datagram()
             now = self._link_time()
             self._sim.state_sent(now)
             if self._krc is not None:  # the loop's datagram first, the observers' copy after
                 self._krc.send()
-                self._datagram_ready = False
         self._pub_state.publish(self._state_encoder.encode(*stamp, r.q, r.qd, r.tau_msr))
         if self._record_base is not None and not self.lockstep:
             self.record.state_sent(now)
         self._publish_observers()
 
     def _prepare_datagram(self) -> None:
-        """The KRC's datagram of the state about to go out (call with the lock held).
+        """The KRC's datagram of the state about to go out, built whenever that state is set:
+        as the cycle closes, and at a reset (call with the lock held).
 
-        Built as soon as the cycle closes, not at the slot: its model work (M, G, the
-        Jacobian; about 70 µs at 1 kHz here, docs/performance.md) delayed the state past its
-        slot and took that time from the remote side's cycle. The
-        statistics it carries are the link's as of the close; answers taken at the slot
-        (`_take_repeats`) show in the next datagram's."""
+        Not at the slot: its model work (M, G, the Jacobian; about 70 µs at 1 kHz here,
+        docs/performance.md) delayed the state past its slot and took that time from the
+        remote side's cycle. The statistics it carries are the link's as of the close; answers
+        taken at the slot (`_take_repeats`) show in the next datagram's."""
         assert self._krc is not None
         self._krc.prepare(self._sim.stamp, self._sim.cycle * self._params.current.cycle_time,
                           self._sim.sample, self._sim.link.interface_statistics(),
                           braking=self._sim.link.mode is Mode.MONITOR)
-        self._datagram_ready = True
 
     def _observe_if_needed(self) -> StepResult | None:
         """The full observation of the state about to go out, if one of its observers' topics
