@@ -11,7 +11,7 @@ IN_ENV := source $(CURDIR)/env.sh &&
 .PHONY: setup demo test lint bench experiments experiment lock clean
 
 setup:
-	@$(PYTHON) harness/setup_env.py --venv $(VENV)
+	@$(PYTHON) tools/setup_env.py --venv $(VENV)
 
 # LOCKSTEP=1: the deterministic mode (each cycle waits for its command), as the experiments.
 # LINK=fri_udp: the loop through FRI 1.0 over UDP (lwr_sim as the KRC, lwr_fri), not DDS;
@@ -19,13 +19,13 @@ setup:
 LOCKSTEP ?=
 LINK ?= dds
 demo: setup
-	@$(IN_ENV) python -m harness.demo $(if $(LOCKSTEP),--clock lockstep) --link $(LINK)
+	@$(IN_ENV) python -m saip_experiments.demo $(if $(LOCKSTEP),--clock lockstep) --link $(LINK)
 
 experiments: setup
-	@$(IN_ENV) python -m harness.experiments
+	@$(IN_ENV) python -m saip_experiments.experiments
 
 experiment: setup
-	@$(IN_ENV) python -m harness.experiments $(NAME)
+	@$(IN_ENV) python -m saip_experiments.experiments $(NAME)
 
 # Each package's own tests through `colcon test` (as a ROS user runs them), then the
 # cross-package tests of test/; every test once, and the target fails if either part does.
@@ -42,13 +42,13 @@ test: setup
 # LINK="dds fri_udp": one system run per link, their figures side by side.
 DURATION ?= 60
 bench: setup
-	@$(IN_ENV) python -m harness.bench --duration $(DURATION) --link $(LINK)
+	@$(IN_ENV) python -m tools.bench --duration $(DURATION) --link $(LINK)
 
 lint: setup
 	@$(IN_ENV) ruff check .
 
 lock:
-	@$(PYTHON) harness/make_lock.py
+	@$(PYTHON) tools/make_lock.py
 
 clean:
 	rm -rf build install log out

@@ -27,7 +27,7 @@ if [ "${ROS_DISTRO:-}" != "jazzy" ]; then
     # The venv is the ROS prefix (like /opt/ros/jazzy) and Fast DDS its middleware.
     export AMENT_PREFIX_PATH="$_saip_venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
     export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
-    export PATH="$SAIP_ROOT/harness/bin:$PATH"
+    export PATH="$SAIP_ROOT/tools/bin:$PATH"
 fi
 # shellcheck disable=SC1091
 . "$SAIP_ROOT/install/local_setup.sh"

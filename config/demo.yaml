@@ -7,7 +7,7 @@ description: >
   so that it collides with it; E_max is lowered live while it presses; then it returns.
 duration: 11.0
 sim:
-  scene_file: config/scene.yaml
+  scene_file: scene.yaml
 controller:
   e_max: 3.0          # [J]
   p_max: 3.0          # [W]

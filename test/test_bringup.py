@@ -1,6 +1,7 @@
-"""saip_bringup starts what `make demo` starts: the same parameters as harness.runner passes in
-real time, the same recorded topics; its launch files load (where launch and launch_ros are
-importable) and the README's commands without launch_ros are the generated ones."""
+"""saip_bringup starts what `make demo` starts: the same parameters as saip_experiments.runner
+passes in real time, the same recorded topics; its launch files load (where launch and
+launch_ros are importable) and the README's commands without launch_ros are the generated
+ones."""
 
 from __future__ import annotations
 
@@ -14,8 +15,6 @@ import pytest
 import yaml
 from ament_index_python.packages import get_package_share_directory
 
-from harness.runner import loop_args
-from harness.scenario import DEFAULT_TOPICS, load_scenario
 from lwr_fri.parameters import FriEndpointParameters
 from lwr_sim.sim_parameters import SimParameters
 from saip_bringup.demo_set import (
@@ -26,6 +25,8 @@ from saip_bringup.demo_set import (
     demo_set,
     fastdds_profile,
 )
+from saip_experiments.runner import loop_args
+from saip_experiments.scenario import DEFAULT_TOPICS, load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = [ROOT / "config" / "demo.yaml",
@@ -47,21 +48,15 @@ def _parameters(ros_args: list[str]) -> dict[str, object]:
     return {name: yaml.safe_load(value) for name, value in pairs if name not in RUN_PORTS}
 
 
-def _repo_relative(params: dict[str, object]) -> dict[str, object]:
-    """The runner's relative file parameters, which the nodes read from the repository root."""
-    return {k: str(ROOT / v) if k.endswith("_file") and isinstance(v, str) and v else v
-            for k, v in params.items()}
-
-
 @pytest.mark.parametrize("link", LINKS)
 @pytest.mark.parametrize("scenario", SCENARIOS, ids=lambda p: p.stem)
 def test_the_node_set_is_the_one_make_demo_starts_in_real_time(scenario: Path, link: str
                                                                ) -> None:
     sim_args, controller_args, remote_args = loop_args(load_scenario(scenario), "realtime",
                                                        None, link)
-    nodes = demo_set(scenario, ROOT, link)
-    assert nodes.sim == _repo_relative(_parameters(sim_args))
-    assert nodes.controller == _repo_relative(_parameters(controller_args))
+    nodes = demo_set(scenario, link)
+    assert nodes.sim == _parameters(sim_args)
+    assert nodes.controller == _parameters(controller_args)
     assert nodes.remote == (None if remote_args is None else _parameters(remote_args))
     assert nodes.topics == load_scenario(scenario).record
 
@@ -71,7 +66,7 @@ def test_over_udp_the_nodes_meet_at_the_default_ports() -> None:
     listen on by default, and they answer whatever port the KRC sends from."""
 
     for link in ("fri_udp", "fri_udp_direct"):
-        nodes = demo_set(ROOT / "config" / "demo.yaml", ROOT, link)
+        nodes = demo_set(ROOT / "config" / "demo.yaml", link)
         given = {*nodes.sim, *nodes.controller, *(nodes.remote or {})}
         assert not given & RUN_PORTS, link
     assert SimParameters().fri_remote_port == FriEndpointParameters().listen_port
@@ -80,23 +75,43 @@ def test_over_udp_the_nodes_meet_at_the_default_ports() -> None:
 
 def test_an_unknown_link_is_refused_with_the_known_ones() -> None:
     with pytest.raises(DemoSetError, match="'ethercat': one of dds, fri_udp, fri_udp_direct"):
-        demo_set(ROOT / "config" / "demo.yaml", ROOT, "ethercat")
+        demo_set(ROOT / "config" / "demo.yaml", "ethercat")
 
 
 def test_default_topics_are_the_scenarios_and_a_bad_file_is_named(tmp_path: Path) -> None:
-    assert demo_set(ROOT / "config" / "demo.yaml", ROOT).topics == DEFAULT_TOPICS
+    assert demo_set(ROOT / "config" / "demo.yaml").topics == DEFAULT_TOPICS
     bad = tmp_path / "bad.yaml"
     bad.write_text("sim: [1, 2]\n")
     with pytest.raises(DemoSetError, match=r"bad\.yaml: 'sim'"):
-        demo_set(bad, ROOT)
+        demo_set(bad)
     with pytest.raises(DemoSetError, match=r"missing\.yaml"):
-        demo_set(tmp_path / "missing.yaml", ROOT)
+        demo_set(tmp_path / "missing.yaml")
+
+
+def test_relative_files_are_relative_to_the_scenario_wherever_it_is_run_from(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The launch files (`demo_set`) and the runner (`load_scenario`) agree."""
+    scenario = tmp_path / "scenarios" / "mine.yaml"
+    scenario.parent.mkdir()
+    scenario.write_text("duration: 1.0\nsim: {scene_file: ../scene.yaml}\n"
+                        f"controller: {{urdf_file: {tmp_path / 'arm.urdf'}}}\n")
+    monkeypatch.chdir(tmp_path / "scenarios")
+    for path in (scenario, Path("mine.yaml")):
+        nodes = demo_set(path)
+        assert Path(nodes.sim["scene_file"]).resolve() == tmp_path / "scene.yaml"
+        assert nodes.controller["urdf_file"] == str(tmp_path / "arm.urdf")  # absolute: kept
+        loaded = load_scenario(path)
+        assert (loaded.sim["scene_file"], loaded.controller["urdf_file"]) == (
+            nodes.sim["scene_file"], nodes.controller["urdf_file"])
 
 
 @pytest.mark.parametrize("link", LINKS)
-def test_the_readme_gives_the_generated_commands_without_launch_ros(link: str) -> None:
-    readme = (ROOT / "README.md").read_text()
-    for line in commands(demo_set(ROOT / "config" / "demo.yaml", Path("."), link)):
+def test_the_readme_gives_the_generated_commands_without_launch_ros(
+        link: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The README's commands are run from the repository root."""
+    monkeypatch.chdir(ROOT)
+    readme = Path("README.md").read_text()
+    for line in commands(demo_set(Path("config") / "demo.yaml", link)):
         assert line in readme, line
 
 
@@ -157,7 +172,7 @@ def test_each_launch_description_loads_and_starts_the_demo_set(name: str, link: 
     assert [s.text for s in profile.value] == [fastdds_profile(os.environ, share)]
     actions = started(description)
     nodes = [n for n in actions if isinstance(n, Node)]
-    expected = demo_set(share / "config" / "demo.yaml", share, link)
+    expected = demo_set(share / "config" / "demo.yaml", link)
     remote = [] if expected.remote is None else [("lwr_fri", "lwr_fri", expected.remote)]
     started_set = [*remote, ("lwr_sim", "lwr_sim", expected.sim),
                    ("saip_controller", "saip_controller", expected.controller)]

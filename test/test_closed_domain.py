@@ -19,7 +19,10 @@ from pathlib import Path
 from typing import NamedTuple
 
 import pytest
-from rosproc import (
+
+from saip_bringup.demo_set import PROFILES_VARIABLE, installed_share
+from saip_experiments.processes import apply_workspace_dds_defaults
+from support.rosproc import (
     PYTHON_M,
     REPO_ROOT,
     GraphProbe,
@@ -28,9 +31,6 @@ from rosproc import (
     isolation_vars,
     wait_until,
 )
-
-from harness.processes import apply_workspace_dds_defaults
-from saip_bringup.demo_set import PROFILES_VARIABLE
 
 POLICY = REPO_ROOT / 'config' / 'sros2' / 'policy.xml'
 RULES = {'ALLOW', 'DENY'}
@@ -80,17 +80,20 @@ def test_the_runner_keeps_discovery_local_unless_opened(monkeypatch: pytest.Monk
 
 def test_the_runner_and_the_tests_use_the_workspaces_fastdds_profile_unless_one_is_set(
         monkeypatch: pytest.MonkeyPatch) -> None:
-    """Also where the shell did not source env.sh: `python -m harness.demo`, the experiments
-    (`harness.runner`), and `python -m pytest test` (rosproc)."""
-    workspace = str(REPO_ROOT / 'config' / 'fastdds.xml')
-    for caller, expected in ((None, workspace), ('/etc/mine.xml', '/etc/mine.xml')):
+    """Also where the shell did not source env.sh: the tests (`support.rosproc`) take the
+    checkout's profile; the demo and the experiments (`saip_experiments.runner`) the installed
+    copy, as the launch files do."""
+    checkout = str(REPO_ROOT / 'config' / 'fastdds.xml')
+    installed = str(installed_share() / 'config' / 'fastdds.xml')
+    assert Path(installed).read_bytes() == Path(checkout).read_bytes()
+    for caller in (None, '/etc/mine.xml'):
         if caller is None:
             monkeypatch.delenv(PROFILES_VARIABLE, raising=False)
         else:
             monkeypatch.setenv(PROFILES_VARIABLE, caller)
-        assert isolation_vars()[PROFILES_VARIABLE] == expected
+        assert isolation_vars()[PROFILES_VARIABLE] == (caller or checkout)
         apply_workspace_dds_defaults()
-        assert os.environ[PROFILES_VARIABLE] == expected
+        assert os.environ[PROFILES_VARIABLE] == (caller or installed)
 
 
 def udp_ports(pid: int) -> set[int]:
@@ -122,7 +125,7 @@ def test_a_node_of_the_isolated_environment_opens_no_multicast_discovery(tmp_pat
     LOCALHOST: Fast DDS then opens no multicast discovery port, only unicast ones. (With
     SUBNET the same node holds that port, seen with `ss -uanp`; not run here, since it would
     announce the test's participant to the network.)"""
-    argv = [*PYTHON_M, 'harness.ros2', 'topic', 'pub', '/probe/closed', 'std_msgs/msg/Empty']
+    argv = [*PYTHON_M, 'tools.ros2', 'topic', 'pub', '/probe/closed', 'std_msgs/msg/Empty']
     with ProcessGroup(tmp_path) as procs, GraphProbe() as graph:
         pub = procs.start('pub', argv)
         graph.wait_for_publisher('/probe/closed')

@@ -15,7 +15,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from e2e import (
+
+from saip_common.stamps import header_ns
+from saip_experiments.bags import Bag
+from saip_experiments.processes import installed_executable
+from saip_experiments.runner import recorder_node
+from saip_experiments.system import SystemClient, sleep_sim
+from saip_msgs.msg import SaipState
+from support.e2e import (
     CONTROLLER,
     System,
     assert_torques_safe,
@@ -24,14 +31,7 @@ from e2e import (
     settled,
     xyz,
 )
-from rosproc import ProcessGroup, isolate_this_process
-
-from harness.bags import Bag
-from harness.processes import installed_executable
-from harness.runner import recorder_node
-from harness.system import SystemClient, sleep_sim
-from saip_common.stamps import header_ns
-from saip_msgs.msg import SaipState
+from support.rosproc import ProcessGroup, isolate_this_process
 
 FAR_TARGET = (-0.45, 0.6, 0.45)  # about 1 m from the start pose (0.37, 0, 0.51)
 

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from harness.docs import README, render
+from tools.docs import README, render
 
 
 def test_readme_parameter_tables_match_the_schemas() -> None:
     text = README.read_text(encoding="utf-8")
-    assert render(text) == text, "run: python -m harness.docs --write"
+    assert render(text) == text, "run: python -m tools.docs --write"

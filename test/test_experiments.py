@@ -5,13 +5,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from rosproc import REPO_ROOT, isolate_this_process
 
-from harness.analysis import Series, read_bag
-from harness.experiments import EXPERIMENTS, check, tank_balance_error
-from harness.offline import run_offline
-from harness.runner import run_scenario
-from harness.scenario import load_scenario, scenario_from_dict
+from saip_experiments.analysis import Series, read_bag
+from saip_experiments.experiments import EXPERIMENTS, check, tank_balance_error
+from saip_experiments.offline import run_offline
+from saip_experiments.runner import run_scenario
+from saip_experiments.scenario import load_scenario, scenario_from_dict
+from support.rosproc import REPO_ROOT, isolate_this_process
 
 STEP_AND_CHANGE = {
     "name": "equivalence",

@@ -15,7 +15,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from e2e import (
+from rosbags.typesys import Stores, get_typestore
+from test_recorder import mcap_file, scan_mcap
+
+from saip_common.stamps import header_ns
+from saip_experiments.processes import WaitTimeoutError, installed_executable, wait_until
+from saip_experiments.runner import recorder_node
+from saip_experiments.system import sleep_sim
+from saip_msgs.msg import LinkStatus
+from support.e2e import (
     CONTROLLER,
     System,
     assert_torques_safe,
@@ -25,14 +33,6 @@ from e2e import (
     settled,
     xyz,
 )
-from rosbags.typesys import Stores, get_typestore
-from test_recorder import mcap_file, scan_mcap
-
-from harness.processes import WaitTimeoutError, installed_executable, wait_until
-from harness.runner import recorder_node
-from harness.system import sleep_sim
-from saip_common.stamps import header_ns
-from saip_msgs.msg import LinkStatus
 
 NODES = Path(__file__).resolve().parent / "nodes"
 TARGET = (0.45, 0.15, 0.45)  # a short reach from the start pose (0.37, 0, 0.51)

@@ -13,19 +13,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
-from rosproc import REPO_ROOT, ProcessGroup, WaitTimeoutError, isolate_this_process
 from sensor_msgs.msg import JointState
 
-from harness.analysis import read_bag, run_summary
-from harness.demo import report
-from harness.offline import run_offline
-from harness.processes import installed_executable, wait_until
-from harness.runner import free_udp_ports, run_scenario
-from harness.scenario import load_scenario, scenario_from_dict
-from harness.system import Collector, SystemClient
 from lwr_description import JOINT_NAMES
 from saip_common import fri_protocol as fri
+from saip_experiments.analysis import read_bag, run_summary
+from saip_experiments.demo import report
+from saip_experiments.offline import run_offline
+from saip_experiments.processes import installed_executable, wait_until
+from saip_experiments.runner import free_udp_ports, run_scenario
+from saip_experiments.scenario import load_scenario, scenario_from_dict
+from saip_experiments.system import Collector, SystemClient
 from saip_msgs.msg import LinkStatus, TorqueCommand
+from support.rosproc import REPO_ROOT, ProcessGroup, WaitTimeoutError, isolate_this_process
 
 ANSWER_TIMEOUT_S = 2.0
 Q = np.array([0.1, -0.2, 0.3, 1.9, -0.5, -1.2, 0.7])

@@ -1,4 +1,4 @@
-"""Messages to YAML and back (harness/message_yaml.py), as ros2 topic echo and pub need them.
+"""Messages to YAML and back (tools/message_yaml.py), as ros2 topic echo and pub need them.
 
 Why: the embedded `ros2 topic` prints and reads messages through these conversions; what it
 prints must be the message's content in ros2cli's layout, and what it reads must land in the
@@ -18,13 +18,13 @@ from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Header, Int32, String, UInt8MultiArray
 
-from harness.message_yaml import (
+from saip_msgs.msg import SaipState, TorqueCommand
+from tools.message_yaml import (
     MessageFieldError,
     message_to_dict,
     message_to_yaml,
     set_message_fields,
 )
-from saip_msgs.msg import SaipState, TorqueCommand
 
 STAMP = Time(sec=12, nanosec=345_000_000)
 

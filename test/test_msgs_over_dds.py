@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 from rclpy.executors import SingleThreadedExecutor
-from rosproc import GraphProbe, ProcessGroup, wait_until
 
 from saip_msgs.msg import LinkStatus, SaipState, TorqueCommand
+from support.rosproc import GraphProbe, ProcessGroup, wait_until
 
 TALKER = Path(__file__).parent / "nodes" / "saip_msgs_talker.py"
 

@@ -6,13 +6,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from rosproc import PYTHON_M, REPO_ROOT, GraphProbe, ProcessGroup, run_command
 
-from harness.processes import installed_executable
+from saip_experiments.processes import installed_executable
+from support.rosproc import PYTHON_M, REPO_ROOT, GraphProbe, ProcessGroup, run_command
 
 
 def ros2(*args: str) -> tuple[int, str]:
-    result = run_command([*PYTHON_M, "harness.ros2", *args])
+    result = run_command([*PYTHON_M, "tools.ros2", *args])
     return result.returncode, result.stdout + result.stderr
 
 

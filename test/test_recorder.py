@@ -39,7 +39,6 @@ from rosbags.interfaces import QosDurability, QosReliability
 from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
-from rosproc import PYTHON_M, GraphProbe, ProcessGroup, RosProcess, wait_until
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header, String
 
@@ -52,6 +51,7 @@ from saip_tools.record import (
     ensure_registered,
     node_name,
 )
+from support.rosproc import PYTHON_M, GraphProbe, ProcessGroup, RosProcess, wait_until
 
 if TYPE_CHECKING:
     from collections.abc import Iterator

@@ -20,24 +20,24 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
-from e2e import (
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from lwr_description import JOINT_NAMES, urdf_path
+from saip_common.stamps import header_ns
+from saip_experiments.processes import installed_executable, wait_until
+from saip_experiments.system import SystemClient
+from saip_msgs.msg import SaipState, TorqueCommand
+from support.e2e import (
     CONTROLLER,
     assert_torques_safe,
     diagnostic_values,
     ros_args,
     xyz,
 )
-from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Path
-from rosproc import ProcessGroup, isolate_this_process
-from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
-
-from harness.processes import installed_executable, wait_until
-from harness.system import SystemClient
-from lwr_description import JOINT_NAMES, urdf_path
-from saip_common.stamps import header_ns
-from saip_msgs.msg import SaipState, TorqueCommand
+from support.rosproc import ProcessGroup, isolate_this_process
 
 # Distinct values per joint, so that a reading by position instead of by name shows.
 Q0 = np.array([0.1, 0.2, 0.3, 1.2, 0.4, -0.9, 0.5])

@@ -1,4 +1,4 @@
-"""Tests of the embedded `ros2` shim (harness/ros2.py) against real processes.
+"""Tests of the embedded `ros2` shim (tools/ros2.py) against real processes.
 
 Why: documented commands (`ros2 run`, `ros2 param get/set`, `ros2 bag info`; `ros2 topic` in
 test_ros2_topic.py) must behave
@@ -19,9 +19,9 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
-from rosproc import PYTHON_M, REPO_ROOT, GraphProbe, ProcessGroup, run_command
 
 from saip_tools.record import BAG_VERSION, node_name
+from support.rosproc import PYTHON_M, REPO_ROOT, GraphProbe, ProcessGroup, run_command
 
 if TYPE_CHECKING:
     import subprocess
@@ -52,8 +52,8 @@ def param_node_main() -> None:
 
 
 def ros2(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
-    """Run `python -m harness.ros2 ARGS` in the isolated environment."""
-    return run_command([*PYTHON_M, 'harness.ros2', *args], env=env)
+    """Run `python -m tools.ros2 ARGS` in the isolated environment."""
+    return run_command([*PYTHON_M, 'tools.ros2', *args], env=env)
 
 
 @pytest.fixture(scope='module')
@@ -138,7 +138,7 @@ def test_run_through_the_wrapper_execs_the_executable_with_all_arguments(tmp_pat
                                               os.environ.get('AMENT_PREFIX_PATH', '')]),
         'PATH': os.pathsep.join([os.path.dirname(sys.executable), os.environ['PATH']]),
     }
-    argv = [str(REPO_ROOT / 'harness/bin/ros2'), 'run', 'fakepkg', 'hello', 'a b',
+    argv = [str(REPO_ROOT / 'tools/bin/ros2'), 'run', 'fakepkg', 'hello', 'a b',
             '--ros-args', '-p', 'gain:=2.0']
     with ProcessGroup(tmp_path) as procs:
         process = procs.start('hello', argv, env=env)
@@ -163,7 +163,7 @@ def test_bag_record_through_the_wrapper_finalises_on_signal(
     tmp_path: Path, stop: signal.Signals
 ) -> None:
     env = {'PATH': os.pathsep.join([os.path.dirname(sys.executable), os.environ['PATH']])}
-    argv = [str(REPO_ROOT / 'harness/bin/ros2'), 'bag', 'record', '-o', str(tmp_path / 'bag'),
+    argv = [str(REPO_ROOT / 'tools/bin/ros2'), 'bag', 'record', '-o', str(tmp_path / 'bag'),
             '/chatter']
     with ProcessGroup(tmp_path) as procs, GraphProbe() as graph:
         recorder = procs.start('recorder', argv, env=env)

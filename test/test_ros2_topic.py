@@ -17,9 +17,9 @@ import pytest
 import yaml
 from geometry_msgs.msg import PoseStamped
 from rclpy.executors import SingleThreadedExecutor
-from rosproc import PYTHON_M, GraphProbe, ProcessGroup, run_command, wait_until
 
-from harness.ros2 import main as ros2_main
+from support.rosproc import PYTHON_M, GraphProbe, ProcessGroup, run_command, wait_until
+from tools.ros2 import main as ros2_main
 
 if TYPE_CHECKING:
     import subprocess
@@ -39,11 +39,11 @@ def ros2(*args: str) -> subprocess.CompletedProcess[str]:
     """Run the stand-in to completion in the isolated environment. A fresh process imports
     rclpy and discovers the graph: on a loaded machine that took over 30 s once (clean-clone
     CI), so each call may take 90 s; what is asserted is its output, not its speed."""
-    return run_command([*PYTHON_M, 'harness.ros2', *args], timeout_s=90.0)
+    return run_command([*PYTHON_M, 'tools.ros2', *args], timeout_s=90.0)
 
 
 def ros2_argv(*args: str) -> list[str]:
-    return [*PYTHON_M, 'harness.ros2', *args]
+    return [*PYTHON_M, 'tools.ros2', *args]
 
 
 def ros2_here(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:

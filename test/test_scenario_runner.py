@@ -12,16 +12,16 @@ import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import Reader
-from rosproc import REPO_ROOT, isolate_this_process
 
-from harness.analysis import read_bag
-from harness.bags import Bag
-from harness.demo import report
-from harness.runner import RunResult, run_scenario
-from harness.scenario import ScenarioError, load_scenario, scenario_from_dict
 from lwr_sim.sim_parameters import SimParameters
 from saip_common.stamps import stamp_ns
+from saip_experiments.analysis import read_bag
+from saip_experiments.bags import Bag
+from saip_experiments.demo import report
+from saip_experiments.runner import RunResult, run_scenario
+from saip_experiments.scenario import ScenarioError, load_scenario, scenario_from_dict
 from saip_msgs.msg import SaipState
+from support.rosproc import REPO_ROOT, isolate_this_process
 
 SHORT = {
     "name": "short",

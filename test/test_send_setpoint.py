@@ -8,14 +8,14 @@ from collections.abc import Iterator
 
 import numpy as np
 import pytest
-from e2e import System, assert_torques_safe, diagnostic_values, quat, running_system, xyz
-from rosproc import PYTHON_M, run_command
 
-from harness.processes import wait_until
-from harness.system import sleep_sim
 from lwr_description import urdf_path
 from saip_controller.core import RobotModel
 from saip_controller.messages import pose_values
+from saip_experiments.processes import wait_until
+from saip_experiments.system import sleep_sim
+from support.e2e import System, assert_torques_safe, diagnostic_values, quat, running_system, xyz
+from support.rosproc import PYTHON_M, run_command
 
 START = (0.0, 0.0, 0.0, 1.9, 0.0, -1.2, 0.0)  # [rad], not the sim's start pose
 
@@ -37,7 +37,7 @@ def shown_target(system: System, xyz_wanted: tuple[float, ...]) -> object:
 
 
 def ros2_run(tool: str, *args: str) -> tuple[int, str, str]:
-    result = run_command([*PYTHON_M, "harness.ros2", "run", "saip_tools", tool, *args],
+    result = run_command([*PYTHON_M, "tools.ros2", "run", "saip_tools", tool, *args],
                          timeout_s=120.0)
     return result.returncode, result.stdout, result.stderr
 

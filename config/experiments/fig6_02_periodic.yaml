@@ -7,7 +7,7 @@
 name: fig6_02_periodic
 description: Sines on A1 and A2 (0.5 Hz), sent as one joint trajectory with r, rd, rdd every 10 ms.
 duration: 4.5
-sim: {scene_file: config/scene.yaml}
+sim: {scene_file: ../scene.yaml}
 controller: {e_max: 1.5, p_max: 1.0, feedforward_enabled: true}
 references:
   - {kind: joint_sine, start: 0.5, stop: 4.5, frequency: 0.5, period: 0.01,

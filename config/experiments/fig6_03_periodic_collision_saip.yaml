@@ -3,7 +3,7 @@
 name: fig6_03_periodic_collision_saip
 description: A1 moves to -0.5 rad, the phantom is put where the tool passes, then A1 swings through it.
 duration: 5.0
-sim: {scene_file: config/scene.yaml}
+sim: {scene_file: ../scene.yaml}
 controller: {e_max: 1.5, p_max: 1.0, feedforward_enabled: true}
 events:
   - {t: 0.5, label: A1 to -0.5, joints: {positions: [-0.5, 0.0, 0.0, 1.9, 0.0, -1.2, 0.0]}}

@@ -7,7 +7,7 @@
 name: fig6_08_depleted
 description: A1's tank starts at 0.15 J (eps 0.05 J); a rotation of the stretched arm about the base axis, which needs A1, drains it.
 duration: 3.0
-sim: {scene_file: config/scene.yaml, initial_joint_positions: [0.0, 1.2, 0.0, 0.15, 0.0, -0.2, 0.0]}
+sim: {scene_file: ../scene.yaml, initial_joint_positions: [0.0, 1.2, 0.0, 0.15, 0.0, -0.2, 0.0]}
 controller: {e_max: 3.0, p_max: 3.0, tank_mode: smooth, tank_energy_initial: [0.15, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0]}
 events:
   - {t: 0.5, label: turn about the base axis, joints: {positions: [1.2, 1.2, 0.0, 0.15, 0.0, -0.2, 0.0]}}

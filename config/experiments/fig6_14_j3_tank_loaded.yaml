@@ -6,7 +6,7 @@
 name: fig6_14_j3_tank_loaded
 description: A step at 0.5 s; at 0.8 s the fault fixture adds +12 qd_3 on J3 (E1) only.
 duration: 3.0
-sim: {scene_file: config/scene.yaml, joint_friction: [1.76, 1.76, 1.0, 1.0, 1.0, 0.38, 0.38]}
+sim: {scene_file: ../scene.yaml, joint_friction: [1.76, 1.76, 1.0, 1.0, 1.0, 0.38, 0.38]}
 controller: {e_max: 3.0, p_max: 3.0, tanks_enabled: true, tank_energy_initial: [2.0, 2.0, 1.2, 2.0, 2.0, 2.0, 2.0]}
 events:
   - {t: 0.5, label: step, pose: {xyz: [0.45, -0.25, 0.40], quat_xyzw: [-0.0, 0.999784, 0.0, 0.020795]}}

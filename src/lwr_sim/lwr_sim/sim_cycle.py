@@ -1,7 +1,8 @@
 """The simulator's per-cycle order, once, for the node and for the offline runner.
 
-Why one class: `lwr_sim.sim_node` and `harness.offline` must step the same plant with the same
-torques at the same cycles, and they used to hold two copies of this order. Each cycle:
+Why one class: `lwr_sim.sim_node` and `saip_experiments.offline` must step the same plant
+with the same torques at the same cycles, and they used to hold two copies of this order.
+Each cycle:
 
 1. ``close``: the FRI link ends the cycle (`FriLink.tick`: was the pending state answered in
    time, else the held command or the brakes), and the world advances one cycle with the

@@ -239,7 +239,7 @@ class LwrSimNode(Node):
         Why a sleep: nothing is due before the slot, and a wait on the subscription builds
         and tears down its wait set each time: at 1 kHz a sleep and a 0.4 ms rest cost 20-32
         µs of CPU an iteration, the wait set and the rest 39-71 (``python -m
-        harness.bench_wait``, docs/performance.md)."""
+        tools.bench_wait``, docs/performance.md)."""
         remaining = until - time.monotonic()
         if remaining > 0.0:
             time.sleep(remaining)

@@ -23,8 +23,7 @@ from saip_bringup.demo_set import LINKS, PROFILES_VARIABLE, demo_set, fastdds_pr
 
 
 def _nodes(context: LaunchContext) -> list[Node]:
-    share = Path(get_package_share_directory("saip_bringup"))
-    nodes = demo_set(Path(LaunchConfiguration("scenario").perform(context)), share,
+    nodes = demo_set(Path(LaunchConfiguration("scenario").perform(context)),
                      LaunchConfiguration("link").perform(context))
     remote = [] if nodes.remote is None else [
         Node(package="lwr_fri", executable="lwr_fri", name="lwr_fri",

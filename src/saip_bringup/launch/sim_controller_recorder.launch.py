@@ -31,8 +31,7 @@ from saip_bringup.demo_set import LINKS, PROFILES_VARIABLE, demo_set, fastdds_pr
 
 
 def _recorder(context: LaunchContext) -> list[ExecuteProcess]:
-    share = Path(get_package_share_directory("saip_bringup"))
-    nodes = demo_set(Path(LaunchConfiguration("scenario").perform(context)), share)
+    nodes = demo_set(Path(LaunchConfiguration("scenario").perform(context)))
     bag = LaunchConfiguration("bag").perform(context)
     output = ["-o", bag] if bag else []
     return [ExecuteProcess(cmd=["ros2", "bag", "record", "-s", "mcap", "--use-sim-time", *output,

@@ -1,33 +1,37 @@
 """What `make demo` starts, as data: each node's parameters and the recorded topics.
 
 The launch files (``launch/*.launch.py``) and the README's commands without ``launch_ros``
-both come from here, so they start the nodes exactly as ``harness.demo`` does in real time
-(``harness.runner.loop_args``; test/test_bringup.py checks that they agree): the scenario's
-``sim:`` and ``controller:`` parameters (config/demo.yaml by default), the real-time clock,
-and each loop end on its own CPU unless the scenario places it; over one of the `LINKS`. The
-scenario's timed events are not played: that is the demo driver's job
-(``python -m harness.demo``), or yours by hand. ROS-free: only PyYAML.
+both come from here, so they start the nodes exactly as ``saip_experiments.demo`` does in
+real time (``saip_experiments.runner.loop_args``; test/test_bringup.py checks that they agree):
+the scenario's ``sim:`` and ``controller:`` parameters (config/demo.yaml by default), the
+real-time clock, and each loop end on its own CPU unless the scenario places it; over one of
+the `LINKS`. The scenario's timed events are not played: that is the demo driver's job
+(``ros2 run saip_experiments demo``), or yours by hand. No rclpy: PyYAML, and ament_index for
+the installed share directory.
 """
 
 from __future__ import annotations
 
+import os
 import shlex
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import yaml
+from ament_index_python.packages import get_package_share_directory
 
 if TYPE_CHECKING:
     from collections.abc import Mapping
 
-#: The CPUs of the loop ends in real time, as ``make bench`` measured best (harness.processes).
+#: The CPUs of the loop ends in real time, as ``make bench`` measured best
+#: (saip_experiments.processes).
 SIM_CPU, CONTROLLER_CPU = 0, 1
 #: The loop's links, as ``make demo LINK=...`` names them: ROS topics; the simulator playing the
 #: KRC of FRI 1.0 over UDP to ``lwr_fri``; the same datagrams answered by the controller itself
 #: (its ``link:=fri_udp``). Over UDP the nodes meet at FRI's default ports (49938 on this host).
 LINKS = ("dds", "fri_udp", "fri_udp_direct")
-#: What a scenario records when it does not say (also harness.scenario.DEFAULT_TOPICS).
+#: What a scenario records when it does not say (also saip_experiments.scenario.DEFAULT_TOPICS).
 RECORDED_TOPICS = (
     "/joint_states",
     "/torque_command",
@@ -43,6 +47,12 @@ RECORDED_TOPICS = (
 
 #: The variable that names Fast DDS' XML profile file (read at each participant's creation).
 PROFILES_VARIABLE = "FASTRTPS_DEFAULT_PROFILES_FILE"
+
+
+def installed_share() -> Path:
+    """share/saip_bringup of the sourced install: its config/ holds the installed copy of the
+    repository's config/ (scenarios, parameter files, the Fast DDS profile)."""
+    return Path(get_package_share_directory("saip_bringup"))
 
 
 def fastdds_profile(environ: Mapping[str, str], root: Path) -> str:
@@ -76,18 +86,18 @@ def _mapping(scenario: Path, raw: object, key: str) -> dict[str, Any]:
     return dict(value)
 
 
-def _resolve_files(params: dict[str, Any], root: Path) -> dict[str, Any]:
-    """Relative ``*_file`` parameters are relative to the directory holding ``config/`` (the
-    repository, or the installed share directory), not to the caller's working directory."""
-    return {name: str(root / value) if name.endswith("_file") and isinstance(value, str)
-            and value and not Path(value).is_absolute() else value
+def resolve_files(params: dict[str, Any], scenario: Path) -> dict[str, Any]:
+    """Relative ``*_file`` parameters of ``scenario`` are relative to the file's directory (so
+    a scenario names the same files from the repository, from the installed share directory
+    or from anywhere), not to the caller's working directory."""
+    return {name: os.path.normpath(scenario.parent / value) if name.endswith("_file")
+            and isinstance(value, str) and value and not Path(value).is_absolute() else value
             for name, value in params.items()}
 
 
-def demo_set(scenario: Path, root: Path, link: str = "dds") -> DemoSet:
-    """The node set of ``scenario`` (a scenario file, harness/scenario.py's format) in real
-    time over ``link`` (`LINKS`); ``root`` is the directory its relative file parameters are
-    relative to.
+def demo_set(scenario: Path, link: str = "dds") -> DemoSet:
+    """The node set of ``scenario`` (a scenario file, `saip_experiments.scenario`'s format) in
+    real time over ``link`` (`LINKS`); its relative file parameters are relative to it.
 
     Raises:
         DemoSetError: the file is missing or not a scenario mapping, or the link is unknown.
@@ -114,7 +124,7 @@ def demo_set(scenario: Path, root: Path, link: str = "dds") -> DemoSet:
     elif link == "fri_udp":  # a third process in the cycle: on the controller's CPU
         remote = {"cpu_affinity": controller["cpu_affinity"]}
     record = raw.get("record") if isinstance(raw, dict) else None
-    return DemoSet(_resolve_files(sim, root), _resolve_files(controller, root),
+    return DemoSet(resolve_files(sim, scenario), resolve_files(controller, scenario),
                    tuple(record) if record else RECORDED_TOPICS, remote)
 
 

@@ -8,7 +8,7 @@ field between Python and C, names included, each cycle. With raw take/publish
 ``Publisher.publish(bytes)`` sends them as they are) this module does the (de)serializing: the
 encoder writes only the stamp and the doubles into a buffer whose constant part (header,
 frame_id, joint names, counts) is built once; the decoder compares the joint names as one
-masked integer and views the doubles in place. Measured (``python -m harness.bench_cdr``,
+masked integer and views the doubles in place. Measured (``python -m tools.bench_cdr``,
 7 joints, one process, p50 of two runs on a loaded 2-core machine): a JointState costs
 4.4-4.7 µs to publish raw instead of 8.0-11.8 µs, and 5.0-5.3 µs to take raw and decode
 instead of 12.0-17.2 µs: ~10 µs less per message; a TorqueCommand 3.9 + 4.2-4.3 µs instead

@@ -23,7 +23,6 @@ from hypothesis import strategies as st
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message, serialize_message
-from rosproc import GraphProbe
 from sensor_msgs.msg import JointState
 
 from saip_common import cdr
@@ -38,6 +37,7 @@ from saip_common.cdr import (
     decode_torque_command,
 )
 from saip_msgs.msg import SaipState, TorqueCommand
+from support.rosproc import GraphProbe
 
 SETTINGS = settings(derandomize=True, max_examples=150, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow])

@@ -19,7 +19,7 @@ Cost: one thread and no executor per message. It waits on one wait set holding e
 subscription and takes each queue empty, at most one such burst every ``BURST_PERIOD_S``
 (10 ms), so it wakes ~100 times a second whatever the message rate: ~8 % of one core for the
 loop's three topics at 1 kHz (3000 messages/s), against ~40 % with rclpy's executor calling
-back per message (``python -m harness.bench_recorder``; docs/performance.md). Graph polling,
+back per message (``python -m tools.bench_recorder``; docs/performance.md). Graph polling,
 the node's own services (parameters, type description) and its subscriptions' QoS events run
 in the same thread every polling interval, the flush every flush interval.
 

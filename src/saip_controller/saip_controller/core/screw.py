@@ -51,7 +51,7 @@ def wrench_to_base_rows(W_t: Sequence[float], H_t0_rows: Sequence[Sequence[float
     """`wrench_to_base` (3.9, 2.20) on Python floats: W_t as 6 floats, H_t^0 as its 4 rows
     (``H_t0.tolist()``); returns the 6 floats of W⁰. The 1 kHz step's form (no arrays): it is
     Pinocchio's ``pin.SE3(H_t0).act(pin.Force(f, m))`` (tested equal to rounding), about
-    0.5 µs a call against 3.3 µs (``python -m harness.bench_forms``)."""
+    0.5 µs a call against 3.3 µs (``python -m tools.bench_forms``)."""
     (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz), _ = H_t0_rows
     mx, my, mz, fx, fy, fz = W_t
     # f⁰ = R fᵗ, m⁰ = R mᵗ + p × f⁰ (2.20)

@@ -144,7 +144,7 @@ def spring_terms(
     `potential_energy` and `elastic_wrench` (see them for the formulas) are this function;
     the 1 kHz step calls it once for both. The uncoupled terms are the vector forms written
     out on Python floats: about 1.5 µs a call against about 40 µs for the printed matrix
-    forms in numpy, which would double the step (``python -m harness.bench_forms``);
+    forms in numpy, which would double the step (``python -m tools.bench_forms``);
     test_spatial_spring checks them against the printed (3.6) and (3.21). The coupling
     terms (K_c ≠ 0, off by default) stay in numpy.
 

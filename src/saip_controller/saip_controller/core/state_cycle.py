@@ -1,7 +1,7 @@
 """The controller's per-state rules, once, for the node and for the offline runner.
 
 Why one class: the node (`saip_controller.controller_node`) and the offline runner
-(`harness.offline`) must give the same torques for the same states. They used to hold two
+(`saip_experiments.offline`) must give the same torques for the same states. They used to hold two
 copies of these rules, which drifted. What is here: the stamp and session rules, the
 parameter swap at the cycle boundary, and the target choice (setpoints in arrival order, held
 pose on a new session). What is not: decoding, message checks, publishing, logging.

@@ -1,0 +1,102 @@
+"""Per-step cost of the SAIP step (saip_controller.core) at random states: p50/p99/max in µs.
+
+A script that prints figures, not a timed test. It measures the installed packages (``make
+setup`` after an edit: idempotent, seconds when little changed). Usage:
+
+    python -m tools.bench_core [--steps 20000] [--feedforward] [--gc-off] [--urdf PATH]
+
+``--gc-off`` runs the timed loop as the controller node runs its hot loop
+(`saip_common.hot_loop.GcPacer`): everything collected and frozen first, automatic collection
+off, the young generations collected every 1000 steps between two timed steps. Without it the
+collector runs whenever allocations trigger it, inside a timed step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+import saip_controller.core
+from lwr_description import urdf_path
+from saip_controller.core import (
+    JointReference,
+    RobotModel,
+    SaipController,
+    SaipParameters,
+    SaipTarget,
+    apply_changes,
+)
+
+DT = 1e-3
+GC_YOUNG_EVERY_STEPS = 1000  # as saip_common.hot_loop.GC_YOUNG_EVERY_CYCLES
+
+
+def main() -> None:
+    """Time `SaipController.step` over random (q, q̇) and targets; print the percentiles."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=20000)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--feedforward", action="store_true", help="with a joint reference")
+    parser.add_argument(
+        "--gc-off", action="store_true",
+        help="GC as in the controller node's hot loop: frozen, off, young generations "
+             "collected between steps every 1000 steps",
+    )
+    parser.add_argument(
+        "--urdf", type=Path, default=urdf_path()
+    )
+    args = parser.parse_args()
+
+    model = RobotModel(args.urdf)
+    params = apply_changes(SaipParameters(), {"feedforward_enabled": args.feedforward})
+    controller = SaipController(model, params)
+    rng = np.random.default_rng(args.seed)
+    lo, hi = model.limits.position_lower, model.limits.position_upper
+    qs = rng.uniform(0.9 * lo, 0.9 * hi, (args.steps, model.nv))
+    qds = rng.uniform(-1.0, 1.0, (args.steps, model.nv))
+    targets = []
+    for _ in range(16):
+        q_r = rng.uniform(0.9 * lo, 0.9 * hi)
+        reference = JointReference(q_r, np.zeros(model.nv), np.zeros(model.nv))
+        targets.append(SaipTarget(model.compute(q_r, np.zeros(model.nv)).H_t0, reference))
+
+    for k in range(min(1000, args.steps)):  # warm-up
+        controller.step(qs[k], qds[k], targets[k % 16], DT)
+    cost = np.empty(args.steps)
+    clock = time.perf_counter_ns
+    if args.gc_off:  # what GcPacer does when the node's cycle starts
+        gc.collect()
+        gc.freeze()
+        gc.disable()
+    try:
+        for k in range(args.steps):
+            q, qd, target = qs[k], qds[k], targets[k % 16]
+            start = clock()
+            controller.step(q, qd, target, DT)
+            cost[k] = clock() - start
+            if args.gc_off and (k + 1) % GC_YOUNG_EVERY_STEPS == 0:
+                gc.collect(1)  # between two steps, untimed, as GcPacer.cycle_done
+    finally:
+        if args.gc_off:
+            gc.enable()
+            gc.unfreeze()
+    cost *= 1e-3
+    p50, p99 = np.percentile(cost, (50, 99))
+    core = Path(saip_controller.core.__file__).resolve().parent
+    print(
+        f"SAIP step, {args.steps} steps at random states"
+        f"{' with feedforward' if args.feedforward else ''}, "
+        f"GC {'off as in the node (--gc-off)' if args.gc_off else 'automatic'}: "
+        f"p50 {p50:.1f} µs, p99 {p99:.1f} µs, max {cost.max():.1f} µs (target p99 ≤ 50 µs)\n"
+        f"  load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}; "
+        f"core: {core}"
+    )
+
+
+if __name__ == "__main__":
+    main()
