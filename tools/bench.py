@@ -1,6 +1,6 @@
 """``make bench``: the 1 kHz loop on this machine, beside its floor and the naive baseline.
 
-Four runs, one after the other, each in its own processes and ROS domain:
+Runs one after the other, each in its own processes and ROS domain:
 
 1. the system: ``lwr_sim`` (realtime clock), ``saip_controller`` and ``saip_tools record`` as
    separate processes, the arm following a slow circle of pose setpoints, over the link of
@@ -13,8 +13,10 @@ Four runs, one after the other, each in its own processes and ROS domain:
    (``loop_record_file``), the controller's compute time from ``~/state.compute_time`` in the
    bag, which is also checked for lost messages (``bag``: contiguous states, a command and a
    ``~/state`` for each answered one);
-2. ``floor``: the raw, hot-wait-set rclpy ping-pong in the same placement (the best loop two
-   rclpy processes get here), its round trips replayed through the FRI link;
+2. ``floor``: the best loop this machine gives processes of the link's shape, in the same
+   placement, with none of the project's work (`run_floor`): for ``dds`` the raw,
+   hot-wait-set rclpy ping-pong; its round trips replayed through the FRI link; with several
+   links, each system run beside its own;
 3. ``inprocess``: world + SAIP step in one process, no middleware;
 4. ``baseline``: the naive rclpy ping/pong loop (tools.bench_loops);
 5. ``offline``: the demo scenario through the offline runner (`saip_experiments.offline`, what the
@@ -331,19 +333,33 @@ def run_by_hand(out: Path, duration_s: float) -> dict[str, object]:
             "late_fraction": record["total_misses"] / record["cycles"]}
 
 
-def run_floor(out: Path, duration_s: float, rt: bool, cpus: tuple[int, int]) -> dict[str, object]:
-    """The floor: the raw, hot-wait-set ping-pong of two rclpy processes, placed as the loop."""
-    path = out / "floor.json"
+def run_floor(out: Path, duration_s: float, rt: bool, cpus: tuple[int, int], link: str = "dds",
+              remote_cpu: int | None = None) -> dict[str, object]:
+    """The floor of ``link``'s shape, placed as its system run: for ``dds`` the raw,
+    hot-wait-set ping-pong of two rclpy processes; for ``fri_udp`` a UDP pinger in the KRC's
+    place, a bare UDP <-> DDS relay in lwr_fri's (``remote_cpu``, default the controller's)
+    and the echo in the controller's; for ``fri_udp_direct`` the pinger and a UDP echo in the
+    controller's place (`tools.bench_loops`). Its round trips are replayed through the FRI
+    link."""
+    path = out / f"floor_{link}.json"
     path.unlink(missing_ok=True)
     env = {**os.environ, **ros_env(1 + (os.getpid() + 30) % 100 + 100)}
+    sim_cpu, controller_cpu = cpus
+    port = free_udp_ports(1)[0]
+    roles = {"dds": (("floor_echo", controller_cpu), ("floor_ping", sim_cpu)),
+             "fri_udp": (("floor_echo", controller_cpu),
+                         ("floor_relay", controller_cpu if remote_cpu is None else remote_cpu),
+                         ("floor_krc", sim_cpu)),
+             "fri_udp_direct": (("floor_udp_echo", controller_cpu), ("floor_krc", sim_cpu))}
+    timer = roles[link][-1][0]
     with ProcessGroup(out / "logs", env) as procs:
-        roles = (("floor_echo", cpus[1]), ("floor_ping", cpus[0]))
         children = {role: procs.start(role, [
             sys.executable, "-m", "tools.bench_loops", role, "--duration", str(duration_s),
-            "--cpu", str(cpu), "--priority", str(RT_PRIORITY if rt else 0), "--out", str(path)])
-            for role, cpu in roles}
+            "--cpu", str(cpu), "--priority", str(RT_PRIORITY if rt else 0), "--port", str(port),
+            *(["--out", str(path)] if role == timer else [])])
+            for role, cpu in roles[link]}
         stats = ProcStats(children)
-        while children["floor_ping"].running():
+        while children[timer].running():
             stats.sample()
             time.sleep(1.0)
     result = json.loads(path.read_text())
@@ -541,12 +557,15 @@ def main() -> None:
                              args.node_param, args.sim_param, args.controller_param,
                              link, args.remote_cpu)
             for i, link in enumerate(dict.fromkeys(args.link))}
+    if not args.skip_references:  # each system run beside the floor of its own shape
+        for link, run in runs.items():
+            run["floor"] = run_floor(out, args.floor_duration, rt, tuple(args.loop_cpus), link,
+                                     args.remote_cpu)
     result = runs.pop(args.link[0])
     for link, other in runs.items():
         other["met"] = verdict(other)
         result[link] = other
     if not args.skip_references:
-        result["floor"] = run_floor(out, args.floor_duration, rt, tuple(args.loop_cpus))
         result["inprocess"] = run_inprocess(out, args.inprocess_duration, rt)
         result["baseline"] = run_baseline(out, args.baseline_duration)
         result["offline"] = run_offline_demo()

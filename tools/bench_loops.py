@@ -2,7 +2,13 @@
 
 - ``floor_ping`` / ``floor_echo``: the best two-process rclpy loop on this machine (raw
   take and publish, hot wait sets, real-time settings as the nodes'): the floor the system's
-  latency is judged against.
+  latency is judged against (link ``dds``).
+- ``floor_krc`` with ``floor_relay`` and ``floor_echo``: the same for the shape of link
+  ``fri_udp``: a UDP pinger in the simulated KRC's place sends a measurement-sized datagram
+  each cycle; the relay, in lwr_fri's place, publishes it as a JointState (raw) and answers
+  with a command-sized datagram once the echo, in the controller's place, has sent it back.
+  ``floor_krc`` with ``floor_udp_echo`` (which answers each datagram at once): the shape of
+  link ``fri_udp_direct``. None of them does any of the project's per-cycle work.
 - ``inprocess``: MuJoCo world step + SAIP step in one process, paced at 1 kHz: what the loop
   costs without any middleware.
 - ``ping`` / ``pong``: the naive two-process rclpy loop measured before any project code
@@ -11,17 +17,20 @@
   ``Float64MultiArray`` (Pinocchio terms computed in the callback). ``ping`` writes its
   figures as JSON when stopped (SIGINT/SIGTERM).
 
-Usage: ``python -m tools.bench_loops (inprocess|ping|pong|floor_ping|floor_echo) [--out FILE]
-[--duration S] [--cpu N]``.
+Usage: ``python -m tools.bench_loops (inprocess|ping|pong|floor_ping|floor_echo|floor_krc|
+floor_relay|floor_udp_echo) [--out FILE] [--duration S] [--cpu N] [--priority P] [--port N]``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import select
 import signal
+import socket
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +48,7 @@ from lwr_sim.scene import Scene
 from lwr_sim.sim_parameters import SimParameters
 from lwr_sim.world import World
 from saip_common.cdr import JointStateEncoder
+from saip_common.fri_protocol import CMD_SIZE, MSR_SIZE
 from saip_common.hot_loop import CYCLE_QOS, PUBLISH_QOS, HotSubscription, tune_process
 from saip_common.realtime import RealtimeParameters, apply_realtime
 from saip_common.stamps import NS_PER_S
@@ -46,6 +56,8 @@ from saip_controller.core import RobotModel, SaipController, SaipParameters, Sai
 
 PING, PONG = "bench_ping", "bench_pong"
 CYCLE_S = 1e-3
+SETTLE_S = 1.0  # after the first answer, before the timed cycles
+DISCOVERY_S = 30.0  # longest wait for the other side(s)
 
 
 def urdf() -> Path:
@@ -182,33 +194,124 @@ def floor_role(role: str, out: Path | None, duration_s: float, cpu: int, priorit
                 if raw is not None:
                     pub.publish(raw)
             return
-        wait = time.monotonic() + 30.0
+        wait = time.monotonic() + DISCOVERY_S
         while pub.get_subscription_count() == 0 and time.monotonic() < wait:
             time.sleep(0.05)
-        time.sleep(1.0)  # the answering side's publisher matched too
+        time.sleep(SETTLE_S)  # the answering side's publisher matched too
         zeros = np.zeros(7)
-        latency, cycles, late = Histogram(), 0, 0
-        round_trips: list[float | None] = []  # [µs] of every cycle, None: no answer
-        start = time.monotonic()
-        slot = start + CYCLE_S
-        while (now := time.monotonic()) - start < duration_s:
-            if slot > now:
-                time.sleep(slot - now)
-            t0 = time.monotonic()
-            pub.publish(encoder.encode(0, cycles, zeros, zeros, zeros))
-            answered = sub.take(0.05) is not None
-            t1 = time.monotonic()
-            cycles += 1
-            round_trips.append((t1 - t0) * 1e6 if answered else None)
-            if answered:
-                latency.add((t1 - t0) * 1e6)
-            late += (not answered) or t1 - slot > CYCLE_S
-            slot += CYCLE_S
-            if slot < t1:  # overran: the next slot after now, no burst
-                slot = t1 + CYCLE_S - (t1 - start) % CYCLE_S
-        if out is not None:
-            result = summary(latency, Histogram(), cycles, time.monotonic() - start, late)
-            out.write_text(json.dumps({**result, "round_trips_us": round_trips}))
+
+        def round_trip(k: int) -> bool:
+            pub.publish(encoder.encode(0, k, zeros, zeros, zeros))
+            return sub.take(0.05) is not None
+
+        timed_cycles(round_trip, duration_s, out)
+    finally:
+        sub.destroy()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def timed_cycles(round_trip: Callable[[int], bool], duration_s: float, out: Path | None
+                 ) -> None:
+    """Pace ``round_trip(k)`` (True: answered) at 1 kHz on absolute slots for ``duration_s``
+    and write the figures every floor shares, with every cycle's round trip, to ``out``."""
+    latency, cycles, late = Histogram(), 0, 0
+    round_trips: list[float | None] = []  # [µs] of every cycle, None: no answer
+    start = time.monotonic()
+    slot = start + CYCLE_S
+    while (now := time.monotonic()) - start < duration_s:
+        if slot > now:
+            time.sleep(slot - now)
+        t0 = time.monotonic()
+        answered = round_trip(cycles)
+        t1 = time.monotonic()
+        cycles += 1
+        round_trips.append((t1 - t0) * 1e6 if answered else None)
+        if answered:
+            latency.add((t1 - t0) * 1e6)
+        late += (not answered) or t1 - slot > CYCLE_S
+        slot += CYCLE_S
+        if slot < t1:  # overran: the next slot after now, no burst
+            slot = t1 + CYCLE_S - (t1 - start) % CYCLE_S
+    if out is not None:
+        result = summary(latency, Histogram(), cycles, time.monotonic() - start, late)
+        out.write_text(json.dumps({**result, "round_trips_us": round_trips}))
+
+
+def _seq(buf: bytes | bytearray) -> int:
+    return int.from_bytes(buf[:4], "little")
+
+
+def floor_krc(out: Path | None, duration_s: float, cpu: int, priority: int, port: int) -> None:
+    """In the simulated KRC's place: a measurement-sized datagram to ``port`` each cycle, its
+    sequence number in the first 4 bytes, timed until the answer that carries it (at most
+    one cycle: FRI's deadline)."""
+    apply_realtime(RealtimeParameters(thread_priority=priority, cpu_affinity=cpu,
+                                      lock_memory=False))
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        sock.setblocking(False)
+        to, buf, payload = ("127.0.0.1", port), bytearray(65536), b"m" * (MSR_SIZE - 4)
+
+        def answer_to(k: int, timeout_s: float) -> bool:
+            deadline = time.monotonic() + timeout_s
+            while select.select([sock], [], [], max(0.0, deadline - time.monotonic()))[0]:
+                sock.recv_into(buf)
+                if _seq(buf) == k:
+                    return True  # else a stale answer
+            return False
+
+        wait, k = time.monotonic() + DISCOVERY_S, 0xFFFFFFFF  # the chain's discovery
+        while time.monotonic() < wait:
+            sock.sendto(k.to_bytes(4, "little") + payload, to)
+            if answer_to(k, 0.05):
+                break
+        time.sleep(SETTLE_S)
+
+        def round_trip(k: int) -> bool:
+            sock.sendto(k.to_bytes(4, "little") + payload, to)
+            return answer_to(k, CYCLE_S)
+
+        timed_cycles(round_trip, duration_s, out)
+
+
+def floor_udp_role(role: str, duration_s: float, cpu: int, priority: int, port: int) -> None:
+    """On ``port``: ``floor_udp_echo`` answers each datagram at once with a command-sized one
+    carrying its sequence number; ``floor_relay`` first publishes it as a JointState (raw) and
+    waits, at most a cycle, for the echo (``floor_echo``) to send the same bytes back."""
+    rclpy.init()
+    node = Node(f"bench_{role}")
+    apply_realtime(RealtimeParameters(thread_priority=priority, cpu_affinity=cpu,
+                                      lock_memory=False))
+    tune_process()
+    pub = node.create_publisher(JointState, PING, PUBLISH_QOS)
+    sub = HotSubscription(node, JointState, PONG, CYCLE_QOS, raw=True)
+    encoder, zeros = JointStateEncoder([f"j{i}" for i in range(7)]), np.zeros(7)
+
+    def echoed(seq: int) -> bool:
+        mine = encoder.encode(0, seq, zeros, zeros, zeros)
+        pub.publish(mine)
+        until = time.monotonic() + CYCLE_S
+        while (got := sub.take(until - time.monotonic())) is not None:
+            if got == mine:
+                return True
+        return False  # no echo in time: no answer, as lwr_fri
+
+    relay = role == "floor_relay"
+    try:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+            sock.bind(("127.0.0.1", port))
+            sock.settimeout(0.1)
+            buf, payload = bytearray(65536), b"c" * (CMD_SIZE - 4)
+            end = time.monotonic() + duration_s + DISCOVERY_S + SETTLE_S
+            while time.monotonic() < end and rclpy.ok():
+                try:
+                    _, sender = sock.recvfrom_into(buf)
+                except TimeoutError:
+                    continue
+                seq = _seq(buf)
+                if not relay or echoed(seq):
+                    sock.sendto(seq.to_bytes(4, "little") + payload, sender)
     finally:
         sub.destroy()
         node.destroy_node()
@@ -241,15 +344,23 @@ def main() -> None:
     """Command line: see the module docstring."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("role", choices=("inprocess", "ping", "pong", "floor_ping",
-                                         "floor_echo"))
+                                         "floor_echo", "floor_krc", "floor_relay",
+                                         "floor_udp_echo"))
     parser.add_argument("--out", type=Path)
     parser.add_argument("--duration", type=float, default=10.0,
                         help="inprocess and floor only [s]")
     parser.add_argument("--cpu", type=int, default=-1, help="floor only: CPU (-1: any)")
     parser.add_argument("--priority", type=int, default=50,
                         help="floor only: SCHED_FIFO priority (0: normal scheduler)")
+    parser.add_argument("--port", type=int, default=0,
+                        help="floor_krc: where it sends; floor_relay, floor_udp_echo: where "
+                             "they listen")
     args = parser.parse_args()
-    if args.role.startswith("floor"):
+    if args.role == "floor_krc":
+        floor_krc(args.out, args.duration, args.cpu, args.priority, args.port)
+    elif args.role in ("floor_relay", "floor_udp_echo"):
+        floor_udp_role(args.role, args.duration, args.cpu, args.priority, args.port)
+    elif args.role.startswith("floor"):
         floor_role(args.role, args.out, args.duration, args.cpu, args.priority)
     elif args.role == "inprocess":
         result = json.dumps(inprocess(args.duration))
