@@ -14,6 +14,8 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
     ],
     install_requires=["setuptools"],
+    # colcon test runs pytest only for a package that names it as a test dependency.
+    extras_require={"test": ["pytest"]},
     zip_safe=True,
     maintainer="SAIP developers",
     maintainer_email="saip-dev@example.org",

@@ -70,16 +70,62 @@ def apply_workspace_dds_defaults() -> None:
     os.environ[PROFILES_VARIABLE] = fastdds_profile(os.environ, installed_share())
 
 
-def clean_stale_shared_memory() -> None:
-    """Remove the shared-memory ports and segments that killed Fast DDS processes left
-    (``fastdds shm clean``: only files no live process holds).
+SHM_DIR = Path("/dev/shm")  # where Fast DDS keeps its shared-memory ports and segments
+PORT_PREFIX = "fastrtps_port"
+PORT_SETTLE_S = 10.0  # a port file younger than this may belong to a participant starting up
+
+
+def clean_stale_shared_memory(shm_dir: Path = SHM_DIR) -> list[str]:
+    """Remove the shared-memory ports and segments that killed Fast DDS processes left; the
+    names of the ports removed beyond ``fastdds shm clean``'s.
 
     Why: a new participant reuses a leftover port of its number as it is, with the capacity
-    of the process that created it, not config/fastdds.xml's; a 512-message port from a
-    killed run then overflows again (docs/performance.md, "The recorder's transport")."""
+    and the health-check timeout of the process that created it, not config/fastdds.xml's; a
+    512-message port from a killed run then overflows again, and one with Fast DDS' default
+    health check blocks a publish for 333 ms (docs/performance.md, "The recorder's transport",
+    "A third of a second"). ``fastdds shm clean`` removes only the ports whose reader lock no
+    live process holds; here it left the port files of killed runs, without reader locks, for
+    days. `remove_unmapped_ports` takes those."""
     fastdds = shutil.which("fastdds")
     if fastdds is not None:
         subprocess.run([fastdds, "shm", "clean"], capture_output=True, check=False, timeout=60)
+    return remove_unmapped_ports(shm_dir)
+
+
+def remove_unmapped_ports(shm_dir: Path = SHM_DIR) -> list[str]:
+    """Remove every Fast DDS port file in ``shm_dir`` that no live process has mapped or open
+    (from /proc) and that is older than `PORT_SETTLE_S` (a participant starting meanwhile may
+    not have mapped its own yet); the reader locks (``_el``, ``_sl``) and the named mutexes
+    stay, as they are ``fastdds shm clean``'s."""
+    in_use = _ports_in_use()
+    settled = time.time() - PORT_SETTLE_S
+    removed = []
+    for port in sorted(shm_dir.glob(f"{PORT_PREFIX}*")):
+        if port.name.endswith(("_el", "_sl")) or str(port.resolve()) in in_use:
+            continue
+        with suppress(FileNotFoundError):
+            if port.stat().st_mtime < settled:
+                port.unlink()
+                removed.append(port.name)
+    return removed
+
+
+def _ports_in_use() -> set[str]:
+    """Paths of the Fast DDS port files some live process maps or holds open."""
+    in_use: set[str] = set()
+    for proc in Path("/proc").glob("[0-9]*"):
+        with suppress(OSError):  # gone meanwhile, or not ours to read
+            in_use.update(line.split(maxsplit=5)[-1] for line in
+                          (proc / "maps").read_text().splitlines() if PORT_PREFIX in line)
+        fds: list[Path] = []
+        with suppress(OSError):
+            fds = list((proc / "fd").iterdir())
+        for fd in fds:
+            with suppress(OSError):  # closed meanwhile
+                target = os.readlink(fd)
+                if PORT_PREFIX in target:
+                    in_use.add(target)
+    return in_use
 
 
 def installed_executable(package: str, name: str | None = None) -> str:
