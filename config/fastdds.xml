@@ -10,16 +10,14 @@ best-effort ones (/clock) for good, reliable ones until the writer repairs them,
 second or more later, and a recorder stamps them there (docs/performance.md, "The recorder's
 transport"). 8192 messages hold a stall of about two seconds of what the demo records in
 real time (about 3 600 messages a second).
-The shared-memory ports' health check times out after 20 ms instead of 1 s. Fast DDS (2.14)
-checks a port's listeners whenever a process first sends to it (a new reader, a new
-participant); an idle listener refreshes its sign of life only every third of that timeout,
-so the check can fail on a healthy port, and the sender, for a publish the loop's own thread,
-then sleeps a third of the timeout: 333 ms by default, which stopped the simulator or the
-controller in about half of the real-time demos (eProsima/Fast-DDS#6535, fixed upstream after
-2.14; docs/performance.md, "A third of a second"). With 20 ms it sleeps 6 ms. The price: each
-idle listener wakes every 6 ms (an idle node: 0.75 % of a CPU instead of 0.05 %), and a
-listener that cannot run for 20 ms between two of the watchdogs' once-a-second checks has its
-port rebuilt (its best-effort samples of that moment lost, reliable ones repaired).
+The shared-memory ports' health check keeps Fast DDS' 1 s timeout. Fast DDS (2.14) checks a
+port's listeners whenever a process first sends to it (a new reader, a new participant), can
+fail the check on a healthy idle port, and then sleeps a third of the timeout in the sending
+thread: for a publish, the loop's own, 333 ms (eProsima/Fast-DDS#6535, fixed upstream after
+2.14; docs/performance.md, "A third of a second"). At 20 ms no loop stalled so any more, but
+two nodes started together reached command mode after 1.4-4.0 s instead of 1.1-1.6 s (a
+listener busy starting up fails so short a check, and its port is rebuilt), so it was not
+kept.
 The rest is the default: shared memory on this host (512 KiB segments; 4 MiB made the live
 loop no better and, in 4 of 4 A/B pairs, its late cycles more), UDPv4 for discovery and
 other hosts.
@@ -36,8 +34,8 @@ acknowledged (the lockstep runner, before it resumes the paused simulator; the `
 stand-in's `topic pub`) waited up to 3 s for each. The 1 kHz topics keep the default: a 20 s `make bench`
 A/B with every writer at 50 ms was no better and perhaps worse (docs/performance.md).
 
-Every process of a system should use the same profile: a port keeps the capacity and the
-health-check timeout of the process that created it, also after that process was killed
+Every process of a system should use the same profile: a port keeps the capacity (and the
+health-check timeout) of the process that created it, also after that process was killed
 (`fastdds shm clean` removes some such leftovers; the scenario runner and the tests also
 remove every port file no live process maps, before each system they start).
 -->
@@ -47,7 +45,6 @@ remove every port file no live process maps, before each system they start).
       <transport_id>saip_shm</transport_id>
       <type>SHM</type>
       <port_queue_capacity>8192</port_queue_capacity>
-      <healthy_check_timeout_ms>20</healthy_check_timeout_ms>
     </transport_descriptor>
     <transport_descriptor>
       <transport_id>saip_udp</transport_id>
