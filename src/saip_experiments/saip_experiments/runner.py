@@ -250,12 +250,20 @@ def _run_once(scenario: Scenario, out_dir: Path, clock_mode: str,
     started = time.monotonic()
     with ProcessGroup(logs) as procs, SystemClient(use_sim_time=True) as client:
         direct = link == "fri_udp_direct"
-        loop, control = _start_loop(procs, client, clock_mode, args, direct)
         bag_clock = [] if wall_time_bag else ["--use-sim-time"]
-        record = installed_executable("saip_tools", "record")
-        recorder = procs.start("recorder", [*rt_prefix(RECORDER_CPU, rt, RECORDER_RT_PRIORITY),
-                                            record, "-o", str(bag), *bag_clock,
-                                            *scenario.record])
+        record = [*rt_prefix(RECORDER_CPU, rt, RECORDER_RT_PRIORITY),
+                  installed_executable("saip_tools", "record"), "-o", str(bag), *bag_clock,
+                  *scenario.record]
+        # Real time: the recorder and this client's readers exist before the loop does, as in
+        # `make bench`. A process's first send to a reader that waited idle may sleep 333 ms
+        # in Fast DDS' shared-memory health check (docs/performance.md, "A third of a
+        # second"); so it happens as the loop's processes start, not in the running loop.
+        # (Lockstep: after, so that every run's bag starts alike, from state 1.)
+        recorder = procs.start("recorder", record) if clock_mode == "realtime" else None
+        status = client.collect(LinkStatus, "/lwr_sim/link_status")
+        tool = client.newest(PoseStamped, "/lwr_sim/tool_pose")
+        loop, control = _start_loop(procs, client, clock_mode, args, direct)
+        recorder = recorder or procs.start("recorder", record)
         for topic in scenario.record:
             if topic != "/diagnostics":
                 client.wait_for_subscription(topic, recorder_node(recorder), 60.0)
@@ -263,8 +271,6 @@ def _run_once(scenario: Scenario, out_dir: Path, clock_mode: str,
         # misses, or answers after lockstep_timeout, would make the run depend on start-up.
         if not direct:  # (a direct controller listened before the simulator started)
             client.wait_for_subscription("/joint_states", "saip_controller", 60.0)
-        status = client.collect(LinkStatus, "/lwr_sim/link_status")
-        tool = client.newest(PoseStamped, "/lwr_sim/tool_pose")
         if clock_mode == "lockstep":  # every cycle, to stop at exact ones: the newest only
             clock: Collector | Newest = client.newest(JointState, "/joint_states")
             states: Newest | None = client.newest(SaipState, f"{CONTROLLER}/state")
