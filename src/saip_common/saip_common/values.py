@@ -2,9 +2,8 @@
 
 Why: the parameter schema (`saip_common.schema`), the scene (`lwr_sim.scene`) and the
 scenario files (`saip_experiments.scenario`) each read numbers from YAML or from ROS
-parameters. They
-had three copies of these rules, which differed in their wording and in what they let through
-(a YAML ``true`` is a Python int). Each reader still names the field its own way: a
+parameters. They had three copies of these rules, which differed in their wording and in what
+they let through (a YAML ``true`` is a Python int). Each reader still names the field its own way: a
 `BadValueError` says only what is wrong, and the reader adds where.
 """
 
