@@ -5,7 +5,8 @@ measurements) with the default parameters and ``config/scene.yaml``, in three ph
 motion, pressing on the phantom (contacts active), braked; and ``FriLink`` per-cycle work.
 A figure to compare against the 1 ms budget, not a timed test.
 
-Usage: ``python tools/bench_sim.py [--cycles N]`` (from the workspace root).
+Usage: ``python -m tools.bench_sim [--cycles N]`` (``source env.sh`` first; it measures the
+installed lwr_sim).
 """
 
 from __future__ import annotations
