@@ -14,9 +14,9 @@ The shared-memory ports' health check keeps Fast DDS' 1 s timeout. Fast DDS (2.1
 port's listeners whenever a process first sends to it (a new reader, a new participant), can
 fail the check on a healthy idle port, and then sleeps a third of the timeout in the sending
 thread: for a publish, the loop's own, 333 ms (eProsima/Fast-DDS#6535, fixed upstream after
-2.14; docs/performance.md, "A third of a second"). At 20 ms no loop stalled so any more, but
-two nodes started together reached command mode after 1.4-4.0 s instead of 1.1-1.6 s (a
-listener busy starting up fails so short a check, and its port is rebuilt), so it was not
+2.14; docs/performance.md, "A third of a second"). At 20 ms no demo stalled for it any more,
+but two nodes started together reached command mode after 1.4-4.0 s instead of 1.1-1.6 s
+(most likely a node still starting up fails so short a check; not traced), so it was not
 kept.
 The rest is the default: shared memory on this host (512 KiB segments; 4 MiB made the live
 loop no better and, in 4 of 4 A/B pairs, its late cycles more), UDPv4 for discovery and

@@ -275,12 +275,37 @@ def floor_krc(out: Path | None, duration_s: float, cpu: int, priority: int, port
         timed_cycles(round_trip, duration_s, out)
 
 
-def floor_udp_role(role: str, duration_s: float, cpu: int, priority: int, port: int) -> None:
-    """On ``port``: ``floor_udp_echo`` answers each datagram at once with a command-sized one
-    carrying its sequence number; ``floor_relay`` first publishes it as a JointState (raw) and
-    waits, at most a cycle, for the echo (``floor_echo``) to send the same bytes back."""
+def _answer_datagrams(port: int, duration_s: float, answered: Callable[[int], bool],
+                      running: Callable[[], bool] = lambda: True) -> None:
+    """On ``port``: each datagram whose sequence number ``answered`` accepts gets a
+    command-sized answer carrying it, until the run and the others' start-up are over."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.bind(("127.0.0.1", port))
+        sock.settimeout(0.1)
+        buf, payload = bytearray(65536), b"c" * (CMD_SIZE - 4)
+        end = time.monotonic() + duration_s + DISCOVERY_S + SETTLE_S
+        while time.monotonic() < end and running():
+            try:
+                _, sender = sock.recvfrom_into(buf)
+            except TimeoutError:
+                continue
+            seq = _seq(buf)
+            if answered(seq):
+                sock.sendto(seq.to_bytes(4, "little") + payload, sender)
+
+
+def floor_udp_echo(duration_s: float, cpu: int, priority: int, port: int) -> None:
+    """In the controller's place over the direct link: every datagram answered at once."""
+    apply_realtime(RealtimeParameters(thread_priority=priority, cpu_affinity=cpu,
+                                      lock_memory=False))
+    _answer_datagrams(port, duration_s, lambda _: True)
+
+
+def floor_relay(duration_s: float, cpu: int, priority: int, port: int) -> None:
+    """In lwr_fri's place: each datagram published as a JointState (raw), answered once the
+    echo (``floor_echo``) sent the same bytes back, at most a cycle later."""
     rclpy.init()
-    node = Node(f"bench_{role}")
+    node = Node("bench_floor_relay")
     apply_realtime(RealtimeParameters(thread_priority=priority, cpu_affinity=cpu,
                                       lock_memory=False))
     tune_process()
@@ -297,21 +322,8 @@ def floor_udp_role(role: str, duration_s: float, cpu: int, priority: int, port: 
                 return True
         return False  # no echo in time: no answer, as lwr_fri
 
-    relay = role == "floor_relay"
     try:
-        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
-            sock.bind(("127.0.0.1", port))
-            sock.settimeout(0.1)
-            buf, payload = bytearray(65536), b"c" * (CMD_SIZE - 4)
-            end = time.monotonic() + duration_s + DISCOVERY_S + SETTLE_S
-            while time.monotonic() < end and rclpy.ok():
-                try:
-                    _, sender = sock.recvfrom_into(buf)
-                except TimeoutError:
-                    continue
-                seq = _seq(buf)
-                if not relay or echoed(seq):
-                    sock.sendto(seq.to_bytes(4, "little") + payload, sender)
+        _answer_datagrams(port, duration_s, echoed, rclpy.ok)
     finally:
         sub.destroy()
         node.destroy_node()
@@ -358,8 +370,10 @@ def main() -> None:
     args = parser.parse_args()
     if args.role == "floor_krc":
         floor_krc(args.out, args.duration, args.cpu, args.priority, args.port)
-    elif args.role in ("floor_relay", "floor_udp_echo"):
-        floor_udp_role(args.role, args.duration, args.cpu, args.priority, args.port)
+    elif args.role == "floor_relay":
+        floor_relay(args.duration, args.cpu, args.priority, args.port)
+    elif args.role == "floor_udp_echo":
+        floor_udp_echo(args.duration, args.cpu, args.priority, args.port)
     elif args.role.startswith("floor"):
         floor_role(args.role, args.out, args.duration, args.cpu, args.priority)
     elif args.role == "inprocess":
