@@ -48,7 +48,15 @@ PYTHON_M = (sys.executable, '-m')
 
 
 def domain_id() -> int:
-    """This test process's ROS_DOMAIN_ID: 1..100, from the pid."""
+    """This test process's ROS_DOMAIN_ID: 1..100, from the pid.
+
+    A pytest-xdist worker (``make test`` runs two) takes the one after its parent's and its
+    siblings' (``gw0``: parent + 1, ``gw1``: parent + 2...), so the workers of one run never
+    share a domain, which two pids could.
+    """
+    worker = os.environ.get('PYTEST_XDIST_WORKER', '')
+    if worker.startswith('gw') and worker[2:].isdigit():
+        return 1 + (os.getppid() + 1 + int(worker[2:])) % 100
     return 1 + os.getpid() % 100
 
 
