@@ -4,11 +4,19 @@ A script that prints figures, not a timed test. It measures the installed packag
 setup`` after an edit: idempotent, seconds when little changed). Usage:
 
     python -m tools.bench_core [--steps 20000] [--feedforward] [--gc-off] [--urdf PATH]
+                               [--pace back-to-back|sleep|spin] [--cpu N] [--rt]
 
 ``--gc-off`` runs the timed loop as the controller node runs its hot loop
 (`saip_common.hot_loop.GcPacer`): everything collected and frozen first, automatic collection
 off, the young generations collected every 1000 steps between two timed steps. Without it the
 collector runs whenever allocations trigger it, inside a timed step.
+
+``--pace`` starts each step at a 1 ms slot, as the node steps each state: ``sleep`` waits for
+the slot as the node waits for its state (the CPU idles in between), ``spin`` polls the clock
+(the CPU never idles); the default runs the steps back to back. ``--cpu`` pins the process
+and ``--rt`` applies the node's real-time settings (`saip_common.realtime`: SCHED_FIFO 50,
+memory locked, cpu_dma_latency 0). Why: a step after an idle millisecond costs more than one
+run back to back (docs/performance.md, "One idle millisecond").
 """
 
 from __future__ import annotations
@@ -23,6 +31,7 @@ import numpy as np
 
 import saip_controller.core
 from lwr_description import urdf_path
+from saip_common.realtime import RealtimeParameters, apply_realtime
 from saip_controller.core import (
     JointReference,
     RobotModel,
@@ -34,6 +43,14 @@ from saip_controller.core import (
 
 DT = 1e-3
 GC_YOUNG_EVERY_STEPS = 1000  # as saip_common.hot_loop.GC_YOUNG_EVERY_CYCLES
+
+
+def _wait_until(slot: float, sleep: bool) -> None:
+    """Until ``slot`` [s, monotonic]: asleep (the CPU idles) or polling the clock."""
+    if sleep:
+        time.sleep(max(0.0, slot - time.monotonic()))
+    while time.monotonic() < slot:
+        pass
 
 
 def main() -> None:
@@ -50,7 +67,14 @@ def main() -> None:
     parser.add_argument(
         "--urdf", type=Path, default=urdf_path()
     )
+    parser.add_argument("--pace", choices=("back-to-back", "sleep", "spin"),
+                        default="back-to-back", help="each step at a 1 ms slot (see above)")
+    parser.add_argument("--cpu", type=int, default=-1, help="the CPU to run on; -1: any")
+    parser.add_argument("--rt", action="store_true", help="the loop nodes' real-time settings")
     args = parser.parse_args()
+    report = apply_realtime(RealtimeParameters(
+        thread_priority=50 if args.rt else 0, cpu_affinity=args.cpu, timer_slack=1,
+        lock_memory=args.rt, cpu_dma_latency=0 if args.rt else -1), warn=print)
 
     model = RobotModel(args.urdf)
     params = apply_changes(SaipParameters(), {"feedforward_enabled": args.feedforward})
@@ -73,9 +97,13 @@ def main() -> None:
         gc.collect()
         gc.freeze()
         gc.disable()
+    slot = time.monotonic() + DT
     try:
         for k in range(args.steps):
             q, qd, target = qs[k], qds[k], targets[k % 16]
+            if args.pace != "back-to-back":
+                slot += DT
+                _wait_until(slot, sleep=args.pace == "sleep")
             start = clock()
             controller.step(q, qd, target, DT)
             cost[k] = clock() - start
@@ -91,7 +119,10 @@ def main() -> None:
     print(
         f"SAIP step, {args.steps} steps at random states"
         f"{' with feedforward' if args.feedforward else ''}, "
-        f"GC {'off as in the node (--gc-off)' if args.gc_off else 'automatic'}: "
+        f"GC {'off as in the node (--gc-off)' if args.gc_off else 'automatic'}, "
+        f"{args.pace}{'' if args.pace == 'back-to-back' else ' to 1 ms slots'}"
+        f"{f', CPU {args.cpu}' if args.cpu >= 0 else ''}"
+        f"{f', SCHED_FIFO {report.priority}' if report.priority else ''}: "
         f"p50 {p50:.1f} µs, p99 {p99:.1f} µs, max {cost.max():.1f} µs (target p99 ≤ 50 µs)\n"
         f"  load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}; "
         f"core: {core}"

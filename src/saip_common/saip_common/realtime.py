@@ -55,10 +55,11 @@ class RealtimeParameters:
     cpu_dma_latency: int = param(
         0, ParamType.INTEGER, "µs",
         "Wake-up latency the CPUs' idle states may have while the node runs (Linux PM QoS, "
-        "/dev/cpu_dma_latency, as cyclictest sets it): 0 keeps idle CPUs polling, which in "
-        "make bench here cut the loop's CPU per cycle and its latency by a third or more "
-        "(docs/performance.md); it applies to the whole machine while the node runs, and costs "
-        "power; -1: leave the system's.", minimum=-1, maximum=10_000_000, read_only=True)
+        "/dev/cpu_dma_latency, as cyclictest sets it): 0 keeps idle CPUs out of deep idle "
+        "states where a cpuidle driver has them (a lab PC); the 2-vCPU VM of "
+        "docs/performance.md has none, and there it made no difference; it applies to the "
+        "whole machine while the node runs, and costs power; -1: leave the system's.",
+        minimum=-1, maximum=10_000_000, read_only=True)
 
     def __post_init__(self) -> None:
         SCHEMA.check(self)
