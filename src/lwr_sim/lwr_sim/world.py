@@ -68,6 +68,18 @@ class WorldError(ValueError):
     """Invalid world input (bad state, unknown link, no phantom); names the offending value."""
 
 
+class ArmEnergy(NamedTuple):
+    """The arm's mechanical energy [J] (`World.arm_energy`)."""
+
+    kinetic: float  # 1/2 qd^T M(q) qd of the arm dofs
+    potential: float  # gravitational, zero at z = 0 of the base frame
+
+    @property
+    def total(self) -> float:
+        """Kinetic + potential [J]."""
+        return self.kinetic + self.potential
+
+
 class JointSample(NamedTuple):
     """What the joints' sensors measure at the end of a cycle; read-only arrays."""
 
@@ -98,8 +110,6 @@ class StepResult:
     tool_position: Array
     tool_quat_wxyz: Array
     tool_rotation: Array
-    arm_kinetic_energy: float
-    arm_potential_energy: float
     link_wrenches: Array
     phantom_wrench: Array
     phantom_power: float
@@ -108,11 +118,6 @@ class StepResult:
     robot_contacts: int
     braking: bool
     push_active: bool  # a push acted during this cycle
-
-    @property
-    def arm_energy(self) -> float:
-        """Total mechanical energy of the arm [J]: kinetic + gravitational (zero at z = 0)."""
-        return self.arm_kinetic_energy + self.arm_potential_energy
 
 
 def read_joint_limits(urdf: Path, joint_names: Sequence[str]) -> JointLimits:
@@ -533,15 +538,19 @@ class World:
                     links[self._link_row[body]] += w
         return links, phantom, robot_contacts
 
-    def _arm_energy(self) -> tuple[float, float]:
-        """Kinetic 1/2 qd^T M qd of the arm dofs and gravitational potential [J] (z = 0 zero)."""
+    def arm_energy(self) -> ArmEnergy:
+        """The arm's energy at the end of the last cycle (or the reset).
+
+        Not part of `observe`: only the energy checks read it, and it was a fifth of every
+        observation (the offline runner observes every cycle, the node in contact too).
+        """
         m, d = self.model, self.data
         self._qvel_arm[:] = 0.0
         self._qvel_arm[self._dadr] = d.qvel[self._dadr]
         mujoco.mj_mulM(m, d, self._mqd, self._qvel_arm)
         kinetic = 0.5 * float(self._qvel_arm @ self._mqd)
         potential = -float(self._arm_mass @ (d.xipos[self._robot_bodies] @ m.opt.gravity))
-        return kinetic, potential
+        return ArmEnergy(kinetic=kinetic, potential=potential)
 
     def _tau_msr(self) -> Array:
         """Drive torque on the link side: actuator (incl. gravity comp.) + damping + friction."""
@@ -562,7 +571,6 @@ class World:
     def _result(self, phantom_power: float, pushed: bool) -> StepResult:
         d = self.data
         links, phantom, robot_contacts = self._contact_wrenches()
-        kinetic, potential = self._arm_energy()
         position, rotation = self.tool_pose()
         quat = np.zeros(4)
         mujoco.mju_mat2Quat(quat, rotation.reshape(9))
@@ -576,8 +584,7 @@ class World:
             qd=sample.qd, tau_cmd=_sealed(d.actuator_force[self._act]),
             tau_gravity=_sealed(gravity), tau_msr=sample.tau_msr,
             tool_position=_sealed(position), tool_quat_wxyz=_sealed(quat),
-            tool_rotation=_frozen(rotation), arm_kinetic_energy=kinetic,
-            arm_potential_energy=potential, link_wrenches=_sealed(links),
+            tool_rotation=_frozen(rotation), link_wrenches=_sealed(links),
             phantom_wrench=_sealed(phantom), phantom_power=phantom_power,
             phantom_energy=self._phantom_energy, phantom_displacement=_sealed(displacement),
             robot_contacts=robot_contacts, braking=self._braking,

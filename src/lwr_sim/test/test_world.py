@@ -16,7 +16,7 @@ import pytest
 from lwr_description import JOINT_NAMES, TOOL_FRAME, urdf_path
 from lwr_sim.scene import Pose, load_scene
 from lwr_sim.sim_parameters import SimParameters
-from lwr_sim.world import StepResult, World, WorldError
+from lwr_sim.world import ArmEnergy, StepResult, World, WorldError
 
 SCENE_FILE = Path(__file__).resolve().parents[3] / "config" / "scene.yaml"
 ZERO = np.zeros(len(JOINT_NAMES))
@@ -82,33 +82,42 @@ def test_without_gravity_compensation_the_arm_falls() -> None:
     np.testing.assert_array_equal(world.reset().tau_gravity, 0.0)
 
 
+def energies(world: World, steps: int) -> list[ArmEnergy]:
+    """The arm's energy after each of ``steps`` unactuated cycles, none touching a constraint."""
+    out = []
+    for _ in range(steps):
+        world.advance(ZERO)
+        assert world.data.nefc == 0  # no limit, contact or friction constraint touched
+        out.append(world.arm_energy())
+    return out
+
+
 def test_energy_conserved_in_free_fall_rk4() -> None:
     world = World(SimParameters(integrator="RK4", gravity_by_robot=False))
-    energy0 = world.reset(FREE_FALL_Q0).arm_energy
-    results = []
-    for _ in range(FREE_FALL_CYCLES):
-        results.append(world.step(ZERO))
-        assert world.data.nefc == 0  # no limit, contact or friction constraint touched
-    assert results[-1].arm_kinetic_energy > 10.0
-    assert max(abs(r.arm_energy - energy0) for r in results) < RK4_ENERGY_TOL
+    world.reset(FREE_FALL_Q0)
+    energy0 = world.arm_energy().total
+    got = energies(world, FREE_FALL_CYCLES)
+    assert got[-1].kinetic > 10.0
+    assert max(abs(e.total - energy0) for e in got) < RK4_ENERGY_TOL
 
 
 def test_energy_conserved_without_gravity_rk4() -> None:
     world = World(SimParameters(integrator="RK4", gravity_by_robot=False))
     world.model.opt.gravity[:] = 0.0  # gravity off: pure kinetic energy, 2 s of free motion
     qd0 = np.array([0.3, -0.2, 0.3, -0.3, 0.4, 0.3, 0.5])
-    energy0 = world.reset(np.array([0.3, 0.6, 0.2, 0.9, 0.1, 0.4, 0.0]), qd0).arm_energy
-    results = run(world, 2000)
-    assert world.data.nefc == 0
-    assert max(abs(r.arm_energy - energy0) for r in results) < 1e-9 * energy0
+    world.reset(np.array([0.3, 0.6, 0.2, 0.9, 0.1, 0.4, 0.0]), qd0)
+    energy0 = world.arm_energy().total
+    got = energies(world, 2000)
+    assert max(abs(e.total - energy0) for e in got) < 1e-9 * energy0
 
 
 def test_energy_error_of_implicitfast_is_small() -> None:
     world = World(SimParameters(integrator="implicitfast", gravity_by_robot=False))
-    energy0 = world.reset(FREE_FALL_Q0).arm_energy
-    results = run(world, FREE_FALL_CYCLES)
-    error = max(abs(r.arm_energy - energy0) for r in results)
-    assert error < IMPLICITFAST_ENERGY_REL * results[-1].arm_kinetic_energy
+    world.reset(FREE_FALL_Q0)
+    energy0 = world.arm_energy().total
+    got = energies(world, FREE_FALL_CYCLES)
+    error = max(abs(e.total - energy0) for e in got)
+    assert error < IMPLICITFAST_ENERGY_REL * got[-1].kinetic
 
 
 def test_command_saturates_at_effort_limits(world: World) -> None:
