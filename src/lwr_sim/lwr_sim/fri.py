@@ -277,7 +277,7 @@ class FriLink:
                    now: float) -> CommandVerdict:
         """Receive a torque command [N*m] answering the state ``stamp``, at time ``now`` [s]."""
         tau_array = np.asarray(tau, dtype=float)
-        if tau_array.shape != (self._n,) or not np.all(np.isfinite(tau_array)):
+        if tau_array.shape != (self._n,) or not np.isfinite(tau_array).all():
             self._counts["rejected"] += 1
             return CommandVerdict.REJECTED
         sent = self._sent.get(stamp)
@@ -334,7 +334,7 @@ class FriLink:
         bridged = False
         if self._mode is Mode.COMMAND:
             if answered and self._answer is not None:
-                saturated = bool(np.any(np.abs(self._answer) > self._effort))
+                saturated = bool((np.abs(self._answer) > self._effort).any())
                 self._held = np.clip(self._answer, -self._effort, self._effort)
                 self._counts["saturated"] += int(saturated)
             else:

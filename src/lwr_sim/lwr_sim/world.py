@@ -456,7 +456,7 @@ class World:
 
     def _joint_vector(self, label: str, value: ArrayLike) -> Array:
         v = np.asarray(value, dtype=float)
-        if v.shape != (len(self.joint_names),) or not np.all(np.isfinite(v)):
+        if v.shape != (len(self.joint_names),) or not np.isfinite(v).all():
             raise WorldError(f"{label} = {value!r} must be {len(self.joint_names)} finite numbers")
         return v
 
