@@ -96,6 +96,18 @@ def test_the_runner_and_the_tests_use_the_workspaces_fastdds_profile_unless_one_
         assert os.environ[PROFILES_VARIABLE] == (caller or installed)
 
 
+def test_each_test_worker_has_a_domain_of_its_own(monkeypatch: pytest.MonkeyPatch) -> None:
+    """make test runs the modules on pytest-xdist workers: none shares a domain with a sibling
+    or with the process that started them, and each stays in the valid range."""
+    monkeypatch.delenv('PYTEST_XDIST_WORKER', raising=False)
+    ids = {'parent': 1 + os.getppid() % 100}  # the domain_id() of the process that started us
+    for worker in ('gw0', 'gw1', 'gw2'):
+        monkeypatch.setenv('PYTEST_XDIST_WORKER', worker)
+        ids[worker] = domain_id()
+    assert len(set(ids.values())) == len(ids), ids
+    assert all(1 <= i <= 100 for i in ids.values()), ids
+
+
 def udp_ports(pid: int) -> set[int]:
     """Local ports of the UDP sockets process pid holds (/proc: its fds, the kernel's tables)."""
     inodes = set()
