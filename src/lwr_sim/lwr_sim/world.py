@@ -550,7 +550,7 @@ class World:
     def arm_energy(self) -> ArmEnergy:
         """The arm's energy at the end of the last cycle (or the reset).
 
-        Not part of `observe`: only the energy checks read it, and it was a fifth of every
+        Not part of `observe`: only the energy checks read it, and it was over a third of every
         observation (the offline runner observes every cycle, the node in contact too).
         """
         m, d = self.model, self.data
