@@ -36,6 +36,23 @@ from saip_experiments.plots import standard_plots
 from saip_experiments.runner import LINKS, LinkNotReadyError, RunResult, run_scenario
 from saip_experiments.scenario import Scenario, load_scenario
 
+#: Command mode a real-time demo must hold for its figures to be the scenario's (issue #12's
+#: target for the loop).
+COMMAND_MODE_HELD = 0.999
+
+
+def braked_run_warning(loop: dict) -> str | None:
+    """What to tell the user when the link left command mode for part of a real-time run: the
+    arm was braked then, so the energies, powers and contact are not the scenario's."""
+    fraction = float(loop["command_mode_fraction"] or 0.0)
+    if fraction >= COMMAND_MODE_HELD:
+        return None
+    return (f"warning: the FRI link was out of command mode, the arm braked, for "
+            f"{1.0 - fraction:.1%} of the cycles ({loop['missed_cycles']} missed): this "
+            "machine did not hold the 1 kHz loop in real time, so the figures below are of a "
+            "partly braked run. --clock lockstep (make demo LOCKSTEP=1) gives the scenario's "
+            "own; docs/performance.md has what this machine gives the loop.")
+
 
 def loop_figures(record: dict) -> dict[str, object]:
     """The real-time loop as lwr_sim recorded every cycle of it (`lwr_sim.loop_record`)."""
@@ -106,6 +123,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"  loop: command mode {loop['command_mode_fraction']:.4f} of the cycles, latency "
               f"p50 {loop['latency_p50_us']:.0f} / p99 {loop['latency_p99_us']:.0f} µs, "
               f"{loop['missed_cycles']} missed cycles")
+        warning = braked_run_warning(loop)
+        if warning is not None:
+            print(f"demo: {warning}", file=sys.stderr)
     keys = ("energy_total_peak_j", "e_max_at_peak_j", "power_manipulator_peak_w",
             "p_max_at_peak_w", "contact_force_peak_n", "phantom_energy_j")
     for key in keys:
