@@ -15,8 +15,10 @@ collector runs whenever allocations trigger it, inside a timed step.
 the slot as the node waits for its state (the CPU idles in between), ``spin`` polls the clock
 (the CPU never idles); the default runs the steps back to back. ``--cpu`` pins the process
 and ``--rt`` applies the node's real-time settings (`saip_common.realtime`: SCHED_FIFO 50,
-memory locked, cpu_dma_latency 0). Why: a step after an idle millisecond costs more than one
-run back to back (docs/performance.md, "One idle millisecond").
+memory locked, cpu_dma_latency 0); ``--pace spin --rt`` holds its CPU for the whole run (up
+to the kernel's real-time throttling, ``sched_rt_runtime_us``). Why: a step after an idle
+millisecond costs more than one run back to back (docs/performance.md, "One idle
+millisecond").
 """
 
 from __future__ import annotations
