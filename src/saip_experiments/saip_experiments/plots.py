@@ -25,7 +25,12 @@ def _mark_events(ax: plt.Axes, events: Events) -> None:
                     rotation=90, va="top", ha="right", fontsize=7, color="0.3")
 
 
-def _save(fig: plt.Figure, path: Path) -> Path:
+def _finish(fig: plt.Figure, axes: tuple[plt.Axes, ...], events: Events, path: Path) -> Path:
+    """A time plot's common end: simulated time under the lowest panel, the events on each,
+    then the file."""
+    axes[-1].set_xlabel("simulated time [s]")
+    for ax in axes:
+        _mark_events(ax, events)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -44,10 +49,7 @@ def plot_energy(state: Series, events: Events, path: Path) -> Path:
     ax.legend(loc="upper right", fontsize=8)
     ax_l.plot(state.t, state["stiffness_scale"], color="C3")
     ax_l.set_ylabel("λ")
-    ax_l.set_xlabel("simulated time [s]")
-    for a in (ax, ax_l):
-        _mark_events(a, events)
-    return _save(fig, path)
+    return _finish(fig, (ax, ax_l), events, path)
 
 
 def plot_power(state: Series, events: Events, path: Path) -> Path:
@@ -61,10 +63,7 @@ def plot_power(state: Series, events: Events, path: Path) -> Path:
     ax.legend(loc="upper right", fontsize=8)
     ax_b.plot(state.t, state["damping_scale"], color="C2")
     ax_b.set_ylabel("β")
-    ax_b.set_xlabel("simulated time [s]")
-    for a in (ax, ax_b):
-        _mark_events(a, events)
-    return _save(fig, path)
+    return _finish(fig, (ax, ax_b), events, path)
 
 
 def plot_tanks(state: Series, events: Events, path: Path, epsilon: float | None = None
@@ -77,10 +76,8 @@ def plot_tanks(state: Series, events: Events, path: Path, epsilon: float | None 
     if epsilon is not None:
         ax.axhline(epsilon, color="k", linestyle="--", linewidth=0.8, label="ε")
     ax.set_ylabel("tank energy [J]")
-    ax.set_xlabel("simulated time [s]")
     ax.legend(ncol=4, fontsize=8)
-    _mark_events(ax, events)
-    return _save(fig, path)
+    return _finish(fig, (ax,), events, path)
 
 
 def plot_contact(phantom_wrench: Series, contact: Series, events: Events, path: Path) -> Path:
@@ -90,10 +87,7 @@ def plot_contact(phantom_wrench: Series, contact: Series, events: Events, path: 
     ax.set_ylabel("contact force [N]")
     ax_e.plot(contact.t, contact["phantom_energy"], color="C1")
     ax_e.set_ylabel("energy into phantom [J]")
-    ax_e.set_xlabel("simulated time [s]")
-    for a in (ax, ax_e):
-        _mark_events(a, events)
-    return _save(fig, path)
+    return _finish(fig, (ax, ax_e), events, path)
 
 
 def standard_plots(series: dict[str, Series], events: Events, out_dir: Path) -> list[Path]:
