@@ -4,7 +4,7 @@ A script that prints figures, not a timed test. It measures the installed packag
 setup`` after an edit: idempotent, seconds when little changed). Usage:
 
     python -m tools.bench_core [--steps 20000] [--feedforward] [--gc-off] [--urdf PATH]
-                               [--pace back-to-back|sleep|spin] [--cpu N] [--rt]
+                               [--pace back-to-back|sleep|spin] [--cpu N] [--rt] [--plain]
 
 ``--gc-off`` runs the timed loop as the controller node runs its hot loop
 (`saip_common.hot_loop.GcPacer`): everything collected and frozen first, automatic collection
@@ -18,7 +18,8 @@ and ``--rt`` applies the node's real-time settings (`saip_common.realtime`: SCHE
 memory locked, cpu_dma_latency 0); ``--pace spin --rt`` holds its CPU for the whole run (up
 to the kernel's real-time throttling, ``sched_rt_runtime_us``). Why: a step after an idle
 millisecond costs more than one run back to back (docs/performance.md, "One idle
-millisecond").
+millisecond"). ``--plain`` times the plain form, which `compiled_step` replaces where it
+covers the step (docs/performance.md, "The step compiled").
 """
 
 from __future__ import annotations
@@ -73,6 +74,8 @@ def main() -> None:
                         default="back-to-back", help="each step at a 1 ms slot (see above)")
     parser.add_argument("--cpu", type=int, default=-1, help="the CPU to run on; -1: any")
     parser.add_argument("--rt", action="store_true", help="the loop nodes' real-time settings")
+    parser.add_argument("--plain", action="store_true",
+                        help="the plain form only (no compiled_step), which it is tested against")
     args = parser.parse_args()
     report = apply_realtime(RealtimeParameters(
         thread_priority=50 if args.rt else 0, cpu_affinity=args.cpu, timer_slack=1,
@@ -80,7 +83,7 @@ def main() -> None:
 
     model = RobotModel(args.urdf)
     params = apply_changes(SaipParameters(), {"feedforward_enabled": args.feedforward})
-    controller = SaipController(model, params)
+    controller = SaipController(model, params, compiled=not args.plain)
     rng = np.random.default_rng(args.seed)
     lo, hi = model.limits.position_lower, model.limits.position_upper
     qs = rng.uniform(0.9 * lo, 0.9 * hi, (args.steps, model.nv))
@@ -119,7 +122,8 @@ def main() -> None:
     p50, p99 = np.percentile(cost, (50, 99))
     core = Path(saip_controller.core.__file__).resolve().parent
     print(
-        f"SAIP step, {args.steps} steps at random states"
+        f"SAIP step ({'plain' if args.plain or args.feedforward else 'compiled'} form), "
+        f"{args.steps} steps at random states"
         f"{' with feedforward' if args.feedforward else ''}, "
         f"GC {'off as in the node (--gc-off)' if args.gc_off else 'automatic'}, "
         f"{args.pace}{'' if args.pace == 'back-to-back' else ' to 1 ms slots'}"

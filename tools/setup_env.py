@@ -207,6 +207,11 @@ def ensure_build(venv: Path, python: Path, force: bool) -> None:
         ],
         env=build_env(venv),
     )
+    # Numba compiles the SAIP step once per source version (about 10 s) and caches it: here,
+    # rather than in the first node started, whose link would wait for it.
+    start = time.monotonic()
+    run(["bash", "-c", f". {ROOT / 'env.sh'} && python -c 'import saip_controller.core'"])
+    log(f"SAIP step compiled or found in Numba's cache in {time.monotonic() - start:.1f} s")
     stamp.write_text(want)
 
 

@@ -26,6 +26,8 @@
   <exec_depend>lwr_fri</exec_depend>
   <exec_depend>pinocchio</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <!-- Compiles the step after Pinocchio (core/compiled_step.py). -->
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

@@ -83,6 +83,7 @@ from __future__ import annotations
 
 import math
 from enum import StrEnum
+from typing import NamedTuple
 
 import numpy as np
 
@@ -129,6 +130,26 @@ def _largest_scale(A: float, B: float, H: float) -> float:
     return 2.0 * H / (B + root) if B > 0.0 else (root - B) / (2.0 * A)
 
 
+class TankLedger(NamedTuple):
+    """The tanks' live state arrays, each (n,), for the compiled step (`compiled_step`), which
+    books and gates them in place with `EnergyTanks.exchange`'s arithmetic. They are the same
+    array objects for the tanks' whole life: every change is made in place.
+
+    Attributes:
+        H: energies H_i [J].
+        D: energy dissipated by full tanks since the last reset [J].
+        H_max: capacities H_max,i [J].
+        tau_last: the torque last delivered, booked at the next step [N·m].
+        q_last: the positions it was delivered at [rad]; NaN: nothing to book.
+    """
+
+    H: FloatArray
+    D: FloatArray
+    H_max: FloatArray
+    tau_last: FloatArray
+    q_last: FloatArray
+
+
 class EnergyTanks:
     """The state of the n energy tanks and their 1 kHz accounting (see the module docstring).
 
@@ -157,8 +178,8 @@ class EnergyTanks:
         self._H_max_list: list[float] = []
         self._epsilon = 0.0
         self._mode = mode
-        self._tau_last: list[float] = [0.0] * H_max_arr.size  # as floats: read per joint
-        self._q_last: list[float] | None = None
+        self._tau_last = np.zeros_like(H_max_arr)
+        self._q_last = np.full_like(H_max_arr, math.nan)  # NaN: nothing to book
         self.configure(H_max_arr, epsilon, mode)
         self.reset(H_initial)
         self._energy_view = self._H.view()
@@ -175,6 +196,22 @@ class EnergyTanks:
     def dissipated(self) -> FloatArray:
         """Energy dissipated by full tanks since the last reset, (n,) [J] (read-only view)."""
         return self._dissipated_view
+
+    @property
+    def epsilon(self) -> float:
+        """Depletion threshold ε [J]."""
+        return self._epsilon
+
+    @property
+    def mode(self) -> TankMode:
+        """Behaviour at or below ε."""
+        return self._mode
+
+    @property
+    def ledger(self) -> TankLedger:
+        """The live state arrays (`TankLedger`): only the compiled step writes them."""
+        return TankLedger(H=self._H, D=self._D, H_max=self._H_max, tau_last=self._tau_last,
+                          q_last=self._q_last)
 
     @property
     def depleted(self) -> FloatArray:
@@ -224,7 +261,7 @@ class EnergyTanks:
     def forget_command(self) -> None:
         """The torque last returned is not being applied through the tanks (a start, or the
         tanks are bypassed): the next `exchange` books nothing."""
-        self._q_last = None
+        self._q_last[:] = math.nan
 
     def scale_command(self, alpha: float) -> None:
         """The command the last `exchange` returned is sent scaled by α ∈ [0, 1] (the step's
@@ -236,7 +273,7 @@ class EnergyTanks:
         """
         if not 0.0 <= alpha <= 1.0:
             raise InputError("alpha", alpha, "need 0 ≤ α ≤ 1")
-        self._tau_last = [alpha * tau_i for tau_i in self._tau_last]
+        self._tau_last *= alpha
 
     def exchange(
         self,
@@ -293,8 +330,8 @@ class EnergyTanks:
             if s > 0.0 and A_i * s * s + B_i * s > H_free:  # would overdraw: cap at H_i
                 s = _largest_scale(A_i, B_i, H_free)
             tau.append(s * tau_i)
-        self._tau_last = tau
-        self._q_last = q_now
+        self._tau_last[:] = tau
+        self._q_last[:] = q_now
         return np.array(tau)
 
     def _book(self, q_now: list[float]) -> list[float]:
@@ -302,10 +339,10 @@ class EnergyTanks:
         exact work of the torque held since the last step (none after a start), then what
         exceeds H_max,i dissipated and counted. Stores and returns the energies, as floats."""
         H = self._H.tolist()
-        q_last = self._q_last
-        if q_last is not None:
+        q_last = self._q_last.tolist()
+        if not math.isnan(q_last[0]):
             H = [H_i - tau_i * (q_i - q_last_i)
-                 for H_i, tau_i, q_i, q_last_i in zip(H, self._tau_last, q_now, q_last,
+                 for H_i, tau_i, q_i, q_last_i in zip(H, self._tau_last.tolist(), q_now, q_last,
                                                       strict=True)]
         D: list[float] | None = None  # the dissipation counts as floats, once one changes
         for i, H_max_i in enumerate(self._H_max_list):

@@ -58,7 +58,8 @@ def stiffness_scale(T_K: float, V_P_init: float, E_max: float) -> float:
         V_P_init: spring potential with the initial co-stiffness (3.22) [J].
         E_max: energy threshold [J], > 0.
     """
-    V_plus = positive_potential(V_P_init)
+    # `positive_potential`, written out: `compiled_step` compiles this very function
+    V_plus = V_P_init if V_P_init > 0.0 else 0.0
     if T_K + V_plus <= E_max:
         return 1.0
     if T_K >= E_max:  # noqa: SIM300 - thesis symbols, not constants

@@ -29,6 +29,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from . import compiled_step
 from .energy_tanks import EnergyTanks
 from .errors import InputError
 from .fault_injection import with_fault
@@ -64,6 +65,14 @@ def _finite(name: str, a: FloatArray) -> FloatArray:
     if not ((a.ndim == 1 and math.isfinite(a.dot(a))) or np.isfinite(a).all()):
         raise InputError(name, a, "not finite")
     return a
+
+
+def _checked(q: FloatArray, qd: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
+    """q and q̇ as float arrays (`_finite`); InputError unless Δt is finite and > 0 too."""
+    q, qd = _finite("q", q), _finite("qd", qd)
+    if not (dt > 0.0 and math.isfinite(dt)):
+        raise InputError("dt", dt, "must be finite and > 0")
+    return q, qd
 
 
 def _pose_errors(H_td_rows: list[list[float]]) -> tuple[float, float]:
@@ -228,6 +237,9 @@ class _Derived:
     neg_torque_limit: FloatArray  # −torque_limit, the lower bound
     gravity_by_controller: bool  # gravity_compensation is CONTROLLER
     d_fault: FloatArray | None  # the experiment fixture's gains, None when all are zero
+    # `compiled_step.saip_cycle`'s arguments after dt (the tank arrays are updated in place),
+    # None: the plain form (`compiled_step.covers`)
+    kernel_args: tuple[FloatArray, ...] | None
 
 
 class SaipController:
@@ -235,13 +247,18 @@ class SaipController:
 
     Deterministic: the output depends only on the inputs, the parameters and the tank state.
     Call `set_parameters`, `reset_tanks` and `step` from one thread.
+
+    A step that `compiled_step` covers runs there, as one compiled call after Pinocchio;
+    ``compiled=False`` keeps every step in the plain form, which that one is tested against.
     """
 
-    def __init__(self, model: RobotModel, parameters: SaipParameters | None = None) -> None:
+    def __init__(self, model: RobotModel, parameters: SaipParameters | None = None,
+                 compiled: bool = True) -> None:
         """Bind to a robot model; tanks start at ``tank_energy_initial``."""
         params = parameters if parameters is not None else SaipParameters()
         self._model = model
         self._n = model.nv
+        self._compiled = compiled
         self._tanks = EnergyTanks(
             np.array(params.tank_energy_initial),
             np.array(params.tank_energy_max),
@@ -269,19 +286,28 @@ class SaipController:
             given = np.array(p.torque_limits)
             # never above the axis' own limit, whatever was asked
             limit = np.where(given > 0.0, np.minimum(given, urdf_effort), urdf_effort)
+        G_init = CoStiffness.from_stiffness(
+            np.diag(p.stiffness_translational),
+            np.diag(p.stiffness_rotational),
+            np.diag(p.stiffness_coupling),
+        )
+        b, limit = _ro(np.array(p.joint_damping)), _ro(limit)
+        neg_limit = _ro(-limit)
+        kernel_args = None
+        if self._compiled and compiled_step.covers(p, G_init.has_coupling):
+            kernel = compiled_step.kernel_parameters(p, float(np.trace(G_init.G_o)))
+            kernel_args = (G_init.K_t, G_init.G_o, kernel.scalars, kernel.flags, b, limit,
+                           neg_limit, *self._tanks.ledger)
         return _Derived(
             parameters=p,
-            G_init=CoStiffness.from_stiffness(
-                np.diag(p.stiffness_translational),
-                np.diag(p.stiffness_rotational),
-                np.diag(p.stiffness_coupling),
-            ),
-            b=_ro(np.array(p.joint_damping)),
-            torque_limit=_ro(limit),
-            neg_torque_limit=_ro(-limit),
+            G_init=G_init,
+            b=b,
+            torque_limit=limit,
+            neg_torque_limit=neg_limit,
             gravity_by_controller=p.gravity_compensation is GravityCompensation.CONTROLLER,
             d_fault=_ro(np.array(p.fault_negative_damping)) if any(p.fault_negative_damping)
             else None,
+            kernel_args=kernel_args,
         )
 
     def set_parameters(self, parameters: SaipParameters) -> None:
@@ -337,6 +363,45 @@ class SaipController:
             tanks if p.tanks_enabled else None,
         )
 
+    def _step_compiled(self, q: FloatArray, qd: FloatArray, target: SaipTarget, dt: float,
+                       d: _Derived) -> SaipOutput:
+        """`step` through `compiled_step.saip_cycle`: Pinocchio, then one compiled call."""
+        H_t0, J, M, Minv, G, Cqd = self._model.cycle_terms(q, qd)
+        vectors, flags, W_t, H_td, energies = compiled_step.saip_cycle(
+            q, qd, H_t0, J, M, Minv, G, Cqd, target.H_0d, dt, *d.kernel_args)
+        for a in (vectors, flags, W_t, H_t0):
+            a.setflags(write=False)
+        T_K, V_P, V_P_init, E_tot, lam, mu, beta, alpha, P_cm, P_desired, P_cg = energies
+        error_translational, error_rotational = _pose_errors(H_td.tolist())
+        p = d.parameters
+        return SaipOutput(
+            tau_applied=vectors[0],
+            tau_desired=vectors[1],
+            tau_tank=vectors[2],
+            tau_gravity=vectors[3],
+            energy_kinetic=T_K,
+            energy_potential=V_P,
+            energy_potential_initial=V_P_init,
+            energy_total=E_tot,
+            stiffness_scale=lam,
+            feedforward_scale=mu,
+            damping_scale=beta,
+            power_scale=alpha,
+            power_manipulator=P_cm,
+            power_manipulator_desired=P_desired,
+            power_gravity=P_cg,
+            tank_energy=vectors[4],
+            tank_depleted=flags[1],
+            tank_dissipated=vectors[5],
+            torque_saturated=flags[0],
+            tool_pose=H_t0,
+            spring_wrench_tool=W_t,
+            error_translational=error_translational,
+            error_rotational=error_rotational,
+            e_max=p.e_max,
+            p_max=p.p_max,
+        )
+
     def step(
         self,
         q: FloatArray,
@@ -359,11 +424,10 @@ class SaipController:
         """
         d = self._derived
         p = d.parameters
-        q = _finite("q", q)
-        qd = _finite("qd", qd)
-        if not (dt > 0.0 and math.isfinite(dt)):
-            raise InputError("dt", dt, "must be finite and > 0")
+        q, qd = _checked(q, qd, dt)
         reference = target.joint_reference if p.feedforward_enabled else None
+        if d.kernel_args is not None and reference is None and tau_extra is None:
+            return self._step_compiled(q, qd, target, dt, d)
         if reference is None:  # one pass of Pinocchio, no snapshot: nothing else sees these
             H_t0, J, M, Minv, G, Cqd = self._model.cycle_terms(q, qd)
             H_t0.setflags(write=False)  # handed out as tool_pose

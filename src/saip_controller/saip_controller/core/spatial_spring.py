@@ -12,6 +12,7 @@ Wrenches are [m; f] 6-vectors acting on the tool. Stiffnesses are in [N/m] (K_t)
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -19,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import ParameterError
-from .screw import FloatArray, Mat3, Vec6, mat3
+from .screw import FloatArray, Mat3, Vec3, Vec6, mat3
 
 
 def co_stiffness(K_x: FloatArray) -> FloatArray:
@@ -155,11 +156,29 @@ def spring_terms(
     Returns:
         (V_t, V_o, V_c) [J] and the wrench [m; f] on the tool, tool coordinates [N·m, N].
     """
-    (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz), _ = (
-        H_td.tolist() if H_td_rows is None else H_td_rows
-    )
-    (k00, k01, k02), (k10, k11, k12), (k20, k21, k22) = G._k_t
-    (g00, g01, g02), (g10, g11, g12), (g20, g21, g22) = G._g_o
+    rows = H_td.tolist() if H_td_rows is None else H_td_rows
+    V_t, V_o, W = uncoupled_terms(rows, G._k_t, G._g_o, G._tr_g_o)
+    V_c = 0.0
+    if G.has_coupling:  # V_c = −2 vex(Rᵀ G_c) · p'; m −= 2 vex(G_c p̃ R), f −= 2 vex(G_c R)
+        R_np = H_td[:3, :3]
+        V_c = -2.0 * float(pin.unSkew(R_np.T @ G.G_c) @ np.array(_tool_offset(rows)))
+        cm = (2.0 * pin.unSkew(G.G_c @ pin.skew(H_td[:3, 3]) @ R_np)).tolist()
+        cf = (2.0 * pin.unSkew(G.G_c @ R_np)).tolist()
+        W = (W[0] - cm[0], W[1] - cm[1], W[2] - cm[2], W[3] - cf[0], W[4] - cf[1], W[5] - cf[2])
+    return V_t, V_o, V_c, W
+
+
+def uncoupled_terms(
+    H_td_rows: Sequence[Sequence[float]], k_t: Mat3, g_o: Mat3, tr_g_o: float
+) -> tuple[float, float, Vec6]:
+    """V_t, V_o (3.21) and the wrench (3.6) of a spring without coupling stiffness, on floats:
+    the vector forms of `spring_terms`, from the rows of H_t^d, K_t, G_o and tr(G_o).
+
+    Python floats and tuples only, so that `compiled_step` compiles this very function.
+    """
+    (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz), _ = H_td_rows
+    (k00, k01, k02), (k10, k11, k12), (k20, k21, k22) = k_t
+    (g00, g01, g02), (g10, g11, g12), (g20, g21, g22) = g_o
     # p' = Rᵀp, K_t p, K_t p'
     ux = r00 * px + r10 * py + r20 * pz
     uy = r01 * px + r11 * py + r21 * pz
@@ -172,7 +191,7 @@ def spring_terms(
     kuz = k20 * ux + k21 * uy + k22 * uz
     # (3.21): V_t = ¼ pᵀK_t p + ¼ p'ᵀK_t p', V_o = tr(G_o) − tr(G_o R)
     V_t = 0.25 * ((px * kpx + py * kpy + pz * kpz) + (ux * kux + uy * kuy + uz * kuz))
-    V_o = G._tr_g_o - (
+    V_o = tr_g_o - (
         g00 * r00 + g01 * r10 + g02 * r20
         + g10 * r01 + g11 * r11 + g12 * r21
         + g20 * r02 + g21 * r12 + g22 * r22
@@ -181,7 +200,7 @@ def spring_terms(
     m_ox = 0.5 * ((g20 * r01 + g21 * r11 + g22 * r21) - (g10 * r02 + g11 * r12 + g12 * r22))
     m_oy = 0.5 * ((g00 * r02 + g01 * r12 + g02 * r22) - (g20 * r00 + g21 * r10 + g22 * r20))
     m_oz = 0.5 * ((g10 * r00 + g11 * r10 + g12 * r20) - (g00 * r01 + g01 * r11 + g02 * r21))
-    W: Vec6 = (
+    W = (
         0.5 * (uy * kuz - uz * kuy) - 2.0 * m_ox,
         0.5 * (uz * kux - ux * kuz) - 2.0 * m_oy,
         0.5 * (ux * kuy - uy * kux) - 2.0 * m_oz,
@@ -189,14 +208,14 @@ def spring_terms(
         -0.5 * ((r01 * kpx + r11 * kpy + r21 * kpz) + kuy),
         -0.5 * ((r02 * kpx + r12 * kpy + r22 * kpz) + kuz),
     )
-    V_c = 0.0
-    if G.has_coupling:  # V_c = −2 vex(Rᵀ G_c) · p'; m −= 2 vex(G_c p̃ R), f −= 2 vex(G_c R)
-        R_np = H_td[:3, :3]
-        V_c = -2.0 * float(pin.unSkew(R_np.T @ G.G_c) @ np.array((ux, uy, uz)))
-        cm = (2.0 * pin.unSkew(G.G_c @ pin.skew(H_td[:3, 3]) @ R_np)).tolist()
-        cf = (2.0 * pin.unSkew(G.G_c @ R_np)).tolist()
-        W = (W[0] - cm[0], W[1] - cm[1], W[2] - cm[2], W[3] - cf[0], W[4] - cf[1], W[5] - cf[2])
-    return V_t, V_o, V_c, W
+    return V_t, V_o, W
+
+
+def _tool_offset(H_td_rows: Sequence[Sequence[float]]) -> Vec3:
+    """p' = Rᵀp of H_t^d: minus the desired origin in tool coordinates (the coupling terms)."""
+    (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz), _ = H_td_rows
+    return (r00 * px + r10 * py + r20 * pz, r01 * px + r11 * py + r21 * pz,
+            r02 * px + r12 * py + r22 * pz)
 
 
 def joint_torque(J: FloatArray, W_0: FloatArray) -> FloatArray:
