@@ -56,8 +56,7 @@ def _wait_until(slot: float, sleep: bool) -> None:
         pass
 
 
-def main() -> None:
-    """Time `SaipController.step` over random (q, q̇) and targets; print the percentiles."""
+def _arguments() -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20000)
     parser.add_argument("--seed", type=int, default=0)
@@ -76,7 +75,12 @@ def main() -> None:
     parser.add_argument("--rt", action="store_true", help="the loop nodes' real-time settings")
     parser.add_argument("--plain", action="store_true",
                         help="the plain form only (no compiled_step), which it is tested against")
-    args = parser.parse_args()
+    return parser.parse_args()
+
+
+def main() -> None:
+    """Time `SaipController.step` over random (q, q̇) and targets; print the percentiles."""
+    args = _arguments()
     report = apply_realtime(RealtimeParameters(
         thread_priority=50 if args.rt else 0, cpu_affinity=args.cpu, timer_slack=1,
         lock_memory=args.rt, cpu_dma_latency=0 if args.rt else -1), warn=print)

@@ -210,7 +210,8 @@ def ensure_build(venv: Path, python: Path, force: bool) -> None:
     # Numba compiles the SAIP step once per source version (about 10 s) and caches it: here,
     # rather than in the first node started, whose link would wait for it.
     start = time.monotonic()
-    run(["bash", "-c", f". {ROOT / 'env.sh'} && python -c 'import saip_controller.core'"])
+    warm = "import saip_controller.core.compiled_step"
+    run(["bash", "-c", f". {ROOT / 'env.sh'} && python -c '{warm}'"])
     log(f"SAIP step compiled or found in Numba's cache in {time.monotonic() - start:.1f} s")
     stamp.write_text(want)
 

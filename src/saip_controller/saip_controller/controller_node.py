@@ -80,9 +80,6 @@ class SaipControllerNode(Node):
         p: SaipParameters = self._params.current
         urdf = Path(p.robot_description_file) if p.robot_description_file else urdf_path()
         self._model = RobotModel(urdf)
-        # The per-state rules (sessions, parameter swap, target choice); setpoints validated by
-        # the callbacks (executor thread) go into its inbox.
-        self._cycle = StateCycle(self._model, p)
         self._order = JointOrder(self._model.joint_names)
         self._reach = self._model.reach_sphere()
         self._stats = LoopStatistics(self.get_name())
@@ -106,6 +103,10 @@ class SaipControllerNode(Node):
             JointTrajectory, "~/target_joints", self._on_joints, SETPOINT_QOS
         )
         self.create_subscription(PathMsg, "~/target_path", self._on_path, SETPOINT_QOS)
+        # The per-state rules (sessions, parameter swap, target choice); setpoints validated by
+        # the callbacks (executor thread) go into its inbox. Built last: it loads the compiled
+        # step (0.6 s, `core.compiled_step`) while discovery matches the endpoints above.
+        self._cycle = StateCycle(self._model, p)
         self.get_logger().info(
             f"SAIP controller on {urdf.name}: E_max {p.e_max} J, P_max {p.p_max} W, "
             f"gravity by the {p.gravity_compensation.value}, tanks "

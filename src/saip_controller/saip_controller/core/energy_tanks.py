@@ -198,16 +198,6 @@ class EnergyTanks:
         return self._dissipated_view
 
     @property
-    def epsilon(self) -> float:
-        """Depletion threshold ε [J]."""
-        return self._epsilon
-
-    @property
-    def mode(self) -> TankMode:
-        """Behaviour at or below ε."""
-        return self._mode
-
-    @property
     def ledger(self) -> TankLedger:
         """The live state arrays (`TankLedger`): only the compiled step writes them."""
         return TankLedger(H=self._H, D=self._D, H_max=self._H_max, tau_last=self._tau_last,

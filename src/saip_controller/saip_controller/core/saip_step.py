@@ -23,13 +23,13 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
-from . import compiled_step
 from .energy_tanks import EnergyTanks
 from .errors import InputError
 from .fault_injection import with_fault
@@ -237,8 +237,9 @@ class _Derived:
     neg_torque_limit: FloatArray  # −torque_limit, the lower bound
     gravity_by_controller: bool  # gravity_compensation is CONTROLLER
     d_fault: FloatArray | None  # the experiment fixture's gains, None when all are zero
-    # `compiled_step.saip_cycle`'s arguments after dt (the tank arrays are updated in place),
-    # None: the plain form (`compiled_step.covers`)
+    # `compiled_step.saip_cycle` and its arguments after dt (the tank arrays are updated in
+    # place), None: the plain form (`compiled_step.covers`)
+    kernel: Callable[..., tuple] | None
     kernel_args: tuple[FloatArray, ...] | None
 
 
@@ -293,11 +294,18 @@ class SaipController:
         )
         b, limit = _ro(np.array(p.joint_damping)), _ro(limit)
         neg_limit = _ro(-limit)
-        kernel_args = None
-        if self._compiled and compiled_step.covers(p, G_init.has_coupling):
-            kernel = compiled_step.kernel_parameters(p, float(np.trace(G_init.G_o)))
-            kernel_args = (G_init.K_t, G_init.G_o, kernel.scalars, kernel.flags, b, limit,
-                           neg_limit, *self._tanks.ledger)
+        kernel = kernel_args = None
+        if self._compiled:
+            # Imported with the first controller, not with the package: Numba and the kernel's
+            # machine code take 0.6 s to load, which a node spends after its DDS participant
+            # is up, while discovery runs (`saip_controller.controller_node`).
+            from . import compiled_step  # noqa: PLC0415
+
+            if compiled_step.covers(p, G_init.has_coupling):
+                form = compiled_step.kernel_parameters(p, float(np.trace(G_init.G_o)))
+                kernel = compiled_step.saip_cycle
+                kernel_args = (G_init.K_t, G_init.G_o, form.scalars, form.flags, b, limit,
+                               neg_limit, *self._tanks.ledger)
         return _Derived(
             parameters=p,
             G_init=G_init,
@@ -307,6 +315,7 @@ class SaipController:
             gravity_by_controller=p.gravity_compensation is GravityCompensation.CONTROLLER,
             d_fault=_ro(np.array(p.fault_negative_damping)) if any(p.fault_negative_damping)
             else None,
+            kernel=kernel,
             kernel_args=kernel_args,
         )
 
@@ -365,9 +374,10 @@ class SaipController:
 
     def _step_compiled(self, q: FloatArray, qd: FloatArray, target: SaipTarget, dt: float,
                        d: _Derived) -> SaipOutput:
-        """`step` through `compiled_step.saip_cycle`: Pinocchio, then one compiled call."""
+        """`step` through `compiled_step.saip_cycle` (``d.kernel``): Pinocchio, then one
+        compiled call."""
         H_t0, J, M, Minv, G, Cqd = self._model.cycle_terms(q, qd)
-        vectors, flags, W_t, H_td, energies = compiled_step.saip_cycle(
+        vectors, flags, W_t, H_td, energies = d.kernel(
             q, qd, H_t0, J, M, Minv, G, Cqd, target.H_0d, dt, *d.kernel_args)
         for a in (vectors, flags, W_t, H_t0):
             a.setflags(write=False)
