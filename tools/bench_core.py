@@ -57,6 +57,7 @@ def _wait_until(slot: float, sleep: bool) -> None:
 
 
 def _arguments() -> argparse.Namespace:
+    """The command line (module docstring)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20000)
     parser.add_argument("--seed", type=int, default=0)

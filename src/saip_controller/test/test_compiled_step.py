@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import random_configuration
+from numpy.typing import NDArray
 
 from saip_controller.core import (
     JointReference,
@@ -25,16 +26,18 @@ from saip_controller.core import (
 
 _DRAINING = {"tank_energy_initial": (0.052,) * 7, "stiffness_translational": (3000.0,) * 3,
              "e_max": 20.0, "p_max": 50.0}
+_TIGHT = (6.0, 6.0, 4.0, 4.0, 2.0, 1.0, 0.5)
 RUNS: dict[str, dict[str, object]] = {
     "defaults": {},
     "low limits": {"e_max": 0.3, "p_max": 0.2},
     "low power limit": {"p_max": 0.05, "e_max": 20.0},
     "hard tanks running dry": {**_DRAINING, "tank_mode": "hard"},
     "smooth tanks running dry": _DRAINING,
+    "tanks just above ε": {**_DRAINING, "tank_energy_initial": (0.003,) * 7,
+                           "tank_epsilon": 0.001},
     "small full tanks": {"tank_energy_max": (0.06,) * 7, "tank_energy_initial": (0.06,) * 7},
     "gravity by the controller, tight limits": {
-        "gravity_compensation": "controller", "torque_limits": (6.0, 6.0, 4.0, 4.0, 2.0, 1.0,
-                                                                 0.5)},
+        "gravity_compensation": "controller", "torque_limits": _TIGHT},
     "tight limits": {"torque_limits": (3.0, 3.0, 2.0, 2.0, 1.0, 0.5, 0.2)},
     "no tanks": {"tanks_enabled": False, "e_max": 0.5},
     "no limits": {"energy_limit_enabled": False, "power_limit_enabled": False},
@@ -49,6 +52,7 @@ def _assert_same(compiled: SaipOutput, plain: SaipOutput, where: str) -> None:
     for name in FIELDS:
         a, b = getattr(compiled, name), getattr(plain, name)
         if np.asarray(b).dtype == bool:
+            assert np.asarray(a).dtype == bool, f"{where}: {name}"
             np.testing.assert_array_equal(a, b, err_msg=f"{where}: {name}")
         else:
             np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-11, err_msg=f"{where}: {name}")
@@ -61,6 +65,7 @@ def _run(model: RobotModel, rng: np.random.Generator, changes: dict[str, object]
     parameters = apply_changes(SaipParameters(), changes)
     compiled = SaipController(model, parameters)
     plain = SaipController(model, parameters, compiled=False)
+    assert compiled.compiled and not plain.compiled
     q = random_configuration(rng, model)
     qd = np.zeros(7)
     outputs = []
@@ -87,40 +92,62 @@ def test_the_compiled_step_equals_the_plain_form(
                for o in outputs)
 
 
+def _gated(o: SaipOutput) -> NDArray[np.bool_]:
+    """Joints whose torque only the tanks changed: nonzero, not limited, and no clamp."""
+    return (o.tau_desired != 0.0) & ~o.torque_saturated & (o.power_scale == 1.0)
+
+
 def test_the_runs_visit_every_branch(robot_model: RobotModel, rng: np.random.Generator) -> None:
     """Without this the equality above could hold for branches never taken."""
     seen = {name: _run(robot_model, rng, changes, steps=200) for name, changes in RUNS.items()}
     every = [o for outputs in seen.values() for o in outputs]
-    assert any(o.stiffness_scale < 1.0 for o in every)
-    assert any(o.feedforward_scale < 1.0 for o in every)
-    assert any(o.damping_scale > 1.0 for o in every)
-    assert any(o.power_scale < 1.0 for o in every)
+    assert any(o.stiffness_scale < 1.0 for o in every)  # λ
+    assert any(o.feedforward_scale < 1.0 for o in every)  # μ
+    assert any(o.damping_scale > 1.0 for o in every)  # β
+    # α with the tanks on, which then book the scaled torque
+    assert any(o.power_scale < 1.0 for name, outputs in seen.items() if name != "no tanks"
+               for o in outputs)
     assert any(o.torque_saturated.any() for o in every)
     assert any(o.tank_dissipated.any() for o in seen["small full tanks"])
+    # (4.9) at a depleted tank: the torque passes where energy flows back, else it is cut
+    # (hard) or faded (smooth); a tank above ε caps a torque that would overdraw it
     for mode in ("hard", "smooth"):
-        depleted = [o for o in seen[f"{mode} tanks running dry"] if o.tank_depleted.any()]
-        assert depleted, mode
-        # a depleted tank's joint delivers less than asked (cut or faded)
-        assert any((np.abs(o.tau_tank) < np.abs(o.tau_desired) - 1e-9).any() for o in depleted)
-    by_controller = seen["gravity by the controller, tight limits"]
-    assert any((o.tau_gravity != 0.0).any() for o in by_controller)
+        outputs = seen[f"{mode} tanks running dry"]
+        depleted = [(o, _gated(o) & o.tank_depleted) for o in outputs]
+        assert any((at & (o.tau_tank == o.tau_desired)).any() for o, at in depleted), mode
+        if mode == "hard":
+            assert any((at & (o.tau_tank == 0.0)).any() for o, at in depleted)
+        else:
+            assert any((at & (o.tau_tank != 0.0) & (np.abs(o.tau_tank) < np.abs(o.tau_desired))
+                        ).any() for o, at in depleted)
+    assert any((_gated(o) & ~o.tank_depleted & (np.abs(o.tau_tank) < np.abs(o.tau_desired))
+                ).any() for o in seen["tanks just above ε"])
+    # gravity cut at the limits (the tanks then count the gravity left uncompensated)
+    assert any(np.isclose(np.abs(o.tau_gravity), _TIGHT).any()
+               for o in seen["gravity by the controller, tight limits"])
 
 
 def test_a_run_switching_between_the_forms_books_one_ledger(
     robot_model: RobotModel, rng: np.random.Generator
 ) -> None:
-    """A fault (which the compiled form does not cover) switched on and off mid-run: the
-    controller moves between the forms, and its tanks stay those of an all-plain run."""
-    faulty = apply_changes(SaipParameters(), {"fault_negative_damping": (0.0, 0.0, 2.0, 0.0,
-                                                                         0.0, 0.0, 0.0)})
+    """A fault (which the compiled form does not cover) switched on and off mid-run, then the
+    tanks bypassed and back: the controller moves between the forms and paths, and its tanks
+    stay those of an all-plain run."""
+    default = SaipParameters()
+    sets = {50: (apply_changes(default, {"fault_negative_damping": (0.0, 0.0, 2.0, 0.0, 0.0,
+                                                                    0.0, 0.0)}), False),
+            150: (default, True), 250: (apply_changes(default, {"tanks_enabled": False}), True),
+            350: (default, True)}
     compiled = SaipController(robot_model)
     plain = SaipController(robot_model, compiled=False)
     q = random_configuration(rng, robot_model)
     target = SaipTarget(robot_model.compute(q + 0.2, np.zeros(7)).H_t0)
-    for k in range(300):
-        if k % 100 == 50:
+    for k in range(450):
+        if k in sets:
+            parameters, runs_compiled = sets[k]
             for c in (compiled, plain):
-                c.set_parameters(faulty if k == 50 else SaipParameters())
+                c.set_parameters(parameters)
+            assert compiled.compiled is runs_compiled
         qd = rng.normal(0.0, 0.5, 7)
         q = q + 1e-3 * qd
         _assert_same(compiled.step(q, qd, target, 1e-3), plain.step(q, qd, target, 1e-3),

@@ -1,12 +1,16 @@
 """The SAIP step (Fig. 4.5): composition, modes, limits, tanks on the saturated torque,
-determinism, atomic parameter swaps, typed input errors."""
+determinism, atomic parameter swaps, typed input errors; each test on both forms of the step
+(`compiled_step` and the plain one)."""
 
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 import pytest
 from conftest import random_configuration
 
+import saip_controller.core
 from saip_controller.core import (
     CoStiffness,
     GravityCompensation,
@@ -31,6 +35,13 @@ UNLIMITED = {
     "tanks_enabled": False,
     "gravity_compensation": "controller",
 }
+
+
+@pytest.fixture(autouse=True, params=(True, False), ids=("compiled", "plain"))
+def step_form(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> None:
+    """`SaipController` in this module builds the compiled form, then the plain one."""
+    monkeypatch.setitem(globals(), "SaipController", functools.partial(
+        saip_controller.core.SaipController, compiled=request.param))
 
 
 def controller_with(model: RobotModel, **changes: object) -> SaipController:

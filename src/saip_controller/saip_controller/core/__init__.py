@@ -3,9 +3,10 @@
 Modules, inside out: `screw` (chapter 2 conventions), `robot_model` (Pinocchio),
 `spatial_spring` (3.4)–(3.9), (3.20)–(3.21), `safety_layer` (3.19)–(3.29),
 `energy_tanks` (chapter 4, multi-DOF reconstruction), `feedforward` (3.30)–(3.33),
-`parameters` (the schema), `saip_step` (Fig. 4.5), `trajectory` (the setpoints sampled per
-cycle), `state_cycle` (the per-state rules the node and the offline runner share) and the
-experiment fixture
+`parameters` (the schema), `saip_step` (Fig. 4.5), `compiled_step` (its layers after
+Pinocchio compiled by Numba, loaded with the first controller), `trajectory` (the setpoints
+sampled per cycle), `state_cycle` (the per-state rules the node and the offline runner share)
+and the experiment fixture
 `fault_injection` (a faulty upper layer, Figs 6.11–6.14).
 
 Products on the per-cycle path are written ``A.dot(x)`` rather than ``A @ x``: the same

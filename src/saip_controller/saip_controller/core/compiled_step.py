@@ -2,14 +2,17 @@
 
 Why: on 7-vectors, numpy's and Python's cost per call is most of the plain step (about 70 of
 its 80 µs here; Pinocchio takes 11), and the step sits on the live loop's critical path,
-between a state and its command (docs/performance.md, "The step compiled"). This is the same
-arithmetic in the same order. The laws themselves are the plain modules' functions, compiled
-as they are: λ (3.24), μ, β (3.28), α, the spring's potential and wrench (3.21), (3.6), the
-wrench's change of coordinates (3.9) and the tanks' root of the outflow bound. What is
-written again here is the array glue around them: the products of `SaipController.step`,
-`_torque_limits`, `_power_clamp` and `EnergyTanks.exchange` as loops. test_compiled_step
-checks this form against the plain one, field by field, over random runs that visit every
-branch.
+between a state and its command (docs/performance.md, "The step compiled").
+
+The arithmetic is the plain form's; only the matrix products sum in another order (loops
+here, BLAS there), so the two agree to rounding. These laws are the plain modules' functions,
+compiled as they are: λ (3.24), μ, β (3.28) and α (`safety_layer`), the spring's potential
+and wrench (3.21), (3.6) (`spatial_spring.uncoupled_terms`), the wrench's change of
+coordinates (3.9) (`screw`) and the tanks' root of the outflow bound (`energy_tanks`). Written
+again here, as loops on arrays: the products and T_K (3.19) of `SaipController.step`,
+`_torque_limits`, `_power_clamp`, and `EnergyTanks.exchange` with its booking and its law
+(4.9) (`tank_torque`). test_compiled_step checks this form against the plain one, field by
+field, over random runs that visit every branch.
 
 It covers what the live loop runs: no feedforward, no coupling stiffness, no injected fault,
 no upper-layer torque. `SaipController` takes the plain form for those (`covers`).
@@ -127,7 +130,7 @@ def _product(A: FloatArray, x: FloatArray) -> FloatArray:
 
 
 @_compile
-def _rows(A: FloatArray) -> tuple:
+def _rows(A: FloatArray) -> tuple[tuple[float, float, float, float], ...]:
     """A (4, 4) array as the tuple of its rows, the plain form's ``tolist()``."""
     return ((A[0, 0], A[0, 1], A[0, 2], A[0, 3]), (A[1, 0], A[1, 1], A[1, 2], A[1, 3]),
             (A[2, 0], A[2, 1], A[2, 2], A[2, 3]), (A[3, 0], A[3, 1], A[3, 2], A[3, 3]))
@@ -142,8 +145,8 @@ def _mat3(A: FloatArray) -> screw.Mat3:
 
 @_compile
 def _torque_limits(tau_desired: FloatArray, G: FloatArray, limit: FloatArray,
-                   neg_limit: FloatArray, command_within_limit: bool, saturated: FloatArray
-                   ) -> tuple[FloatArray, FloatArray]:
+                   neg_limit: FloatArray, command_within_limit: bool,
+                   saturated: NDArray[np.bool_]) -> tuple[FloatArray, FloatArray]:
     """`saip_step._torque_limits` per joint: returns Ĝ and τ_c limited, fills ``saturated``."""
     n = G.size
     G_limited, tau_limited = np.empty(n), np.empty(n)
@@ -219,9 +222,13 @@ def _vectors(tau_tank: FloatArray, tau_desired: FloatArray, tau_gravity: FloatAr
     return vectors
 
 
-def _saip_cycle(q, qd, H_t0, J, M, Minv, G, Cqd, H_0d, dt,
-                K_t, G_o, scalars, flags, b, limit, neg_limit,
-                H, D, H_max, tau_last, q_last):
+def _saip_cycle(
+    q: FloatArray, qd: FloatArray, H_t0: FloatArray, J: FloatArray, M: FloatArray,
+    Minv: FloatArray, G: FloatArray, Cqd: FloatArray, H_0d: FloatArray, dt: float,
+    K_t: FloatArray, G_o: FloatArray, scalars: FloatArray, flags: NDArray[np.int8],
+    b: FloatArray, limit: FloatArray, neg_limit: FloatArray,
+    H: FloatArray, D: FloatArray, H_max: FloatArray, tau_last: FloatArray, q_last: FloatArray,
+) -> tuple[FloatArray, NDArray[np.bool_], FloatArray, FloatArray, tuple[float, ...]]:
     """One step after Pinocchio, in `SaipController.step`'s order; books and gates the tank
     arrays (`TankLedger`) in place.
 
@@ -238,7 +245,7 @@ def _saip_cycle(q, qd, H_t0, J, M, Minv, G, Cqd, H_0d, dt,
     H_td = np.empty((4, 4))
     for j in range(4):
         H_td[:, j] = _product(H_0d, H_t0[:, j])
-    V_t, V_o, W_init = _spring(_rows(H_td), _mat3(K_t), _mat3(G_o), tr_G_o)
+    V_t, V_o, W_init, _ = _spring(_rows(H_td), _mat3(K_t), _mat3(G_o), tr_G_o)
     V_P_init = V_t + V_o + 0.0  # (3.20), V_c = 0
     T_K = 0.5 * _dot(_product(M.T, qd), qd)
     # 2. safety layer: λ (3.23), (3.24), τ = Jᵀ(W⁰)ᵀ (3.9), μ, β (3.27), (3.28)

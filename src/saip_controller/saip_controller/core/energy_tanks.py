@@ -199,7 +199,8 @@ class EnergyTanks:
 
     @property
     def ledger(self) -> TankLedger:
-        """The live state arrays (`TankLedger`): only the compiled step writes them."""
+        """The live state arrays (`TankLedger`), which the compiled step books in place as
+        this class' own methods do."""
         return TankLedger(H=self._H, D=self._D, H_max=self._H_max, tau_last=self._tau_last,
                           q_last=self._q_last)
 

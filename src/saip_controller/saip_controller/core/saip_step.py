@@ -274,6 +274,12 @@ class SaipController:
         return self._derived.parameters
 
     @property
+    def compiled(self) -> bool:
+        """Whether this parameter set's steps run compiled (`compiled_step`), those without a
+        joint reference or an upper-layer torque."""
+        return self._derived.kernel_args is not None
+
+    @property
     def torque_limit(self) -> FloatArray:
         """Effective per-joint limit of the total torque (parameter or URDF), (n,) [N·m]."""
         return self._derived.torque_limit
@@ -297,12 +303,12 @@ class SaipController:
         kernel = kernel_args = None
         if self._compiled:
             # Imported with the first controller, not with the package: Numba and the kernel's
-            # machine code take 0.6 s to load, which a node spends after its DDS participant
-            # is up, while discovery runs (`saip_controller.controller_node`).
+            # machine code take 0.6 s to load (0.33 + 0.31 s), which a node spends after its
+            # endpoints exist, while discovery runs (`saip_controller.controller_node`).
             from . import compiled_step  # noqa: PLC0415
 
             if compiled_step.covers(p, G_init.has_coupling):
-                form = compiled_step.kernel_parameters(p, float(np.trace(G_init.G_o)))
+                form = compiled_step.kernel_parameters(p, G_init._tr_g_o)
                 kernel = compiled_step.saip_cycle
                 kernel_args = (G_init.K_t, G_init.G_o, form.scalars, form.flags, b, limit,
                                neg_limit, *self._tanks.ledger)
@@ -377,9 +383,9 @@ class SaipController:
         """`step` through `compiled_step.saip_cycle` (``d.kernel``): Pinocchio, then one
         compiled call."""
         H_t0, J, M, Minv, G, Cqd = self._model.cycle_terms(q, qd)
-        vectors, flags, W_t, H_td, energies = d.kernel(
+        vectors, booleans, W_t, H_td, energies = d.kernel(
             q, qd, H_t0, J, M, Minv, G, Cqd, target.H_0d, dt, *d.kernel_args)
-        for a in (vectors, flags, W_t, H_t0):
+        for a in (vectors, booleans, W_t, H_t0):
             a.setflags(write=False)
         T_K, V_P, V_P_init, E_tot, lam, mu, beta, alpha, P_cm, P_desired, P_cg = energies
         error_translational, error_rotational = _pose_errors(H_td.tolist())
@@ -401,9 +407,9 @@ class SaipController:
             power_manipulator_desired=P_desired,
             power_gravity=P_cg,
             tank_energy=vectors[4],
-            tank_depleted=flags[1],
+            tank_depleted=booleans[1],
             tank_dissipated=vectors[5],
-            torque_saturated=flags[0],
+            torque_saturated=booleans[0],
             tool_pose=H_t0,
             spring_wrench_tool=W_t,
             error_translational=error_translational,

@@ -157,11 +157,11 @@ def spring_terms(
         (V_t, V_o, V_c) [J] and the wrench [m; f] on the tool, tool coordinates [N·m, N].
     """
     rows = H_td.tolist() if H_td_rows is None else H_td_rows
-    V_t, V_o, W = uncoupled_terms(rows, G._k_t, G._g_o, G._tr_g_o)
+    V_t, V_o, W, p_tool = uncoupled_terms(rows, G._k_t, G._g_o, G._tr_g_o)
     V_c = 0.0
     if G.has_coupling:  # V_c = −2 vex(Rᵀ G_c) · p'; m −= 2 vex(G_c p̃ R), f −= 2 vex(G_c R)
         R_np = H_td[:3, :3]
-        V_c = -2.0 * float(pin.unSkew(R_np.T @ G.G_c) @ np.array(_tool_offset(rows)))
+        V_c = -2.0 * float(pin.unSkew(R_np.T @ G.G_c) @ np.array(p_tool))
         cm = (2.0 * pin.unSkew(G.G_c @ pin.skew(H_td[:3, 3]) @ R_np)).tolist()
         cf = (2.0 * pin.unSkew(G.G_c @ R_np)).tolist()
         W = (W[0] - cm[0], W[1] - cm[1], W[2] - cm[2], W[3] - cf[0], W[4] - cf[1], W[5] - cf[2])
@@ -170,9 +170,10 @@ def spring_terms(
 
 def uncoupled_terms(
     H_td_rows: Sequence[Sequence[float]], k_t: Mat3, g_o: Mat3, tr_g_o: float
-) -> tuple[float, float, Vec6]:
+) -> tuple[float, float, Vec6, Vec3]:
     """V_t, V_o (3.21) and the wrench (3.6) of a spring without coupling stiffness, on floats:
-    the vector forms of `spring_terms`, from the rows of H_t^d, K_t, G_o and tr(G_o).
+    the vector forms of `spring_terms`, from the rows of H_t^d, K_t, G_o and tr(G_o); and
+    p' = Rᵀp, which the coupling terms need too.
 
     Python floats and tuples only, so that `compiled_step` compiles this very function.
     """
@@ -208,14 +209,7 @@ def uncoupled_terms(
         -0.5 * ((r01 * kpx + r11 * kpy + r21 * kpz) + kuy),
         -0.5 * ((r02 * kpx + r12 * kpy + r22 * kpz) + kuz),
     )
-    return V_t, V_o, W
-
-
-def _tool_offset(H_td_rows: Sequence[Sequence[float]]) -> Vec3:
-    """p' = Rᵀp of H_t^d: minus the desired origin in tool coordinates (the coupling terms)."""
-    (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz), _ = H_td_rows
-    return (r00 * px + r10 * py + r20 * pz, r01 * px + r11 * py + r21 * pz,
-            r02 * px + r12 * py + r22 * pz)
+    return V_t, V_o, W, (ux, uy, uz)
 
 
 def joint_torque(J: FloatArray, W_0: FloatArray) -> FloatArray:
