@@ -33,9 +33,10 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerGuardCondition
 from rclpy.subscription import Subscription
+from rclpy.task import Future
 
 from saip_common.realtime import SCHEMA as REALTIME_SCHEMA
-from saip_common.realtime import apply_realtime
+from saip_common.realtime import apply_realtime, step_down_priority
 from saip_common.ros import ParameterBinding
 from saip_common.schema import ParameterError
 
@@ -51,7 +52,6 @@ PUBLISH_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 # Young generations are collected between cycles, never inside one (see `GcPacer`).
 GC_YOUNG_EVERY_CYCLES = 1000
 GC_FULL_EVERY_CYCLES = 60_000
-SPIN_STEP_S = 0.1  # longest the background executor waits before looking at its stop flag
 
 
 class NotExecuted(CallbackGroup):
@@ -114,30 +114,40 @@ class HotSubscription:
 
 
 class BackgroundExecutor:
-    """A SingleThreadedExecutor spinning one node in a daemon thread (services, parameters).
+    """A SingleThreadedExecutor spinning one node in a daemon thread (services, parameters,
+    setpoints), one SCHED_FIFO priority below the cycle (`realtime.step_down_priority`).
 
-    It spins in steps of at most ``SPIN_STEP_S`` and is stopped by a flag, and only once its
-    thread has ended is ``executor.shutdown()`` called: rclpy's shutdown destroys the
-    executor's guard conditions at once, and a thread still waiting on them then crashed
-    the node at exit (SIGSEGV in 4 of 25 SIGINT stops, seen in CI).
+    Why below: at the cycle's own priority on the cycle's CPU, a callback (a setpoint, 0.2-1 ms
+    of Python with the executor's wait set) ran to its end before the cycle thread, or the DDS
+    thread that wakes it, could run: in `make bench` most late answers came every 100 ms, at
+    the rate of its setpoints (docs/performance.md). Below it, the cycle preempts the callback
+    at once and waits for the GIL at most a switch interval (`SWITCH_INTERVAL_S`).
+
+    It waits without a timeout (an idle executor woke ten times a second to rebuild its wait
+    set, under the GIL) and is stopped through a future and a wake-up; only once its thread has
+    ended is ``executor.shutdown()`` called: rclpy's shutdown destroys the executor's guard
+    conditions at once, and a thread still waiting on them then crashed the node at exit
+    (SIGSEGV in 4 of 25 SIGINT stops, seen in CI).
     """
 
     def __init__(self, node: Node) -> None:
         self.executor = SingleThreadedExecutor(context=node.context)
         self.executor.add_node(node)
-        self._stop = threading.Event()
+        self._stopped = Future()
         self._thread = threading.Thread(target=self._spin, name=f"{node.get_name()}_executor",
                                         daemon=True)
         self._thread.start()
 
     def _spin(self) -> None:
+        step_down_priority()
         with suppress(ExternalShutdownException):
-            while not self._stop.is_set():
-                self.executor.spin_once(timeout_sec=SPIN_STEP_S)
+            while not self._stopped.done():
+                self.executor.spin_once_until_future_complete(self._stopped)
 
     def shutdown(self) -> None:
         """Stop spinning, wait for the thread, then release the executor."""
-        self._stop.set()
+        self._stopped.set_result(None)
+        self.executor.wake()
         self._thread.join()
         self.executor.shutdown()
 

@@ -7,7 +7,8 @@ of ros2_control's ``controller_manager`` settings (``thread_priority``, ``cpu_af
 ``lock_memory``) to every thread it has, its DDS threads included: they are already running
 when the parameters are read, so setting the main thread alone would leave the middleware's
 receive threads, which wake the cycle, under the normal scheduler on any CPU. Threads started
-later inherit the settings. Where the system refuses a setting, the node says so once, as a
+later inherit the settings; the executor's thread then steps one priority down
+(`step_down_priority`). Where the system refuses a setting, the node says so once, as a
 warning, and runs anyway. No ROS import here.
 """
 
@@ -34,9 +35,10 @@ class RealtimeParameters:
 
     thread_priority: int = param(
         50, ParamType.INTEGER, "1",
-        "SCHED_FIFO priority of every thread of the node (the cycle, its DDS threads, the "
-        "executor), as ros2_control's controller_manager thread_priority; 0: the normal "
-        "scheduler.", minimum=0, maximum=99, read_only=True)
+        "SCHED_FIFO priority of the node's cycle and DDS threads, as ros2_control's "
+        "controller_manager thread_priority; its executor (services, parameters, setpoints) "
+        "runs one below, so a callback never holds up a cycle; 0: the normal scheduler.",
+        minimum=0, maximum=99, read_only=True)
     cpu_affinity: int = param(
         -1, ParamType.INTEGER, "CPU",
         "CPU every thread of the node runs on; -1: any CPU. config/ puts the simulator on 0 and "
@@ -124,6 +126,22 @@ def apply_realtime(
     return RealtimeReport(priority=priority, cpus=tuple(sorted(os.sched_getaffinity(0))),
                           threads=len(tids), memory_locked=memory_locked,
                           dma_latency_us=dma_latency, warnings=tuple(warnings))
+
+
+def step_down_priority() -> int:
+    """Put the calling thread one SCHED_FIFO priority below the one it inherited (at 1 it
+    stays); the priority in force, 0 under the normal scheduler.
+
+    For a node's background executor: the cycle thread and the DDS threads that wake it must
+    preempt a service or setpoint callback, and the callback must still preempt other
+    processes' work below the loop (the recorder at 40)."""
+    if os.sched_getscheduler(0) != os.SCHED_FIFO:
+        return 0
+    priority = os.sched_getparam(0).sched_priority
+    if priority > 1:
+        priority -= 1
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    return priority
 
 
 def _pin(tids: list[int], cpu: int, warnings: list[str]) -> None:

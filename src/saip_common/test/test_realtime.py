@@ -38,13 +38,17 @@ CHILD = textwrap.dedent("""
 """)
 
 
-def run_child(params: dict[str, object], drop_root: bool = False) -> dict[str, object]:
-    code = CHILD.format(params=params, drop_root=drop_root)
+def run_code(code: str) -> dict[str, object]:
+    """Run ``code`` in a child process; its last line of output, as JSON."""
     source = str(Path(__file__).resolve().parents[1])  # this tree's saip_common, not install/
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([source, os.environ.get("PYTHONPATH", "")])}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, timeout=60, env=env)
-    return json.loads(out.stdout)
+    return json.loads(out.stdout.splitlines()[-1])
+
+
+def run_child(params: dict[str, object], drop_root: bool = False) -> dict[str, object]:
+    return run_code(CHILD.format(params=params, drop_root=drop_root))
 
 
 def fifo_permitted() -> bool:
@@ -92,3 +96,73 @@ def test_without_permission_the_node_runs_on_the_normal_scheduler() -> None:
     assert any("SCHED_FIFO 50 not permitted" in w for w in got["warnings"])
     assert any("cpu_dma_latency" in w for w in got["warnings"])
     assert got["dma_latency_us"] is None
+
+
+STEP_DOWN = textwrap.dedent("""
+    import json, os, threading
+    from saip_common.realtime import step_down_priority
+    if {priority}:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param({priority}))
+    got = {{}}
+    def child():
+        got["returned"] = step_down_priority()
+        got["child"] = os.sched_getparam(0).sched_priority
+        got["child_policy"] = os.sched_getscheduler(0)
+    thread = threading.Thread(target=child)
+    thread.start()
+    thread.join()
+    got["parent"] = os.sched_getparam(0).sched_priority
+    print(json.dumps(got))
+""")
+
+EXECUTOR = textwrap.dedent("""
+    import json, os, time, rclpy
+    from saip_common.hot_loop import BackgroundExecutor
+    from saip_common.realtime import RealtimeParameters, apply_realtime
+    rclpy.init()
+    node = rclpy.create_node("step_down_probe")
+    apply_realtime(RealtimeParameters(thread_priority=10, lock_memory=False, cpu_dma_latency=-1))
+    before = {int(t) for t in os.listdir("/proc/self/task")}
+    background = BackgroundExecutor(node)
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline:  # the thread steps down as its first act
+        added = {int(t) for t in os.listdir("/proc/self/task")} - before
+        priorities = {t: os.sched_getparam(t).sched_priority for t in added}
+        if 9 in priorities.values():
+            break
+        time.sleep(0.01)
+    kept = sorted({os.sched_getparam(t).sched_priority for t in before})
+    executor_thread = [t for t, p in priorities.items() if p == 9]
+    background.shutdown()  # returns once the thread has ended: no timeout wakes it
+    deadline = time.monotonic() + 5.0  # the OS thread exits just after Python's join
+    while (left := {int(t) for t in os.listdir("/proc/self/task")}) & set(executor_thread):
+        if time.monotonic() > deadline:
+            break
+        time.sleep(0.01)
+    print(json.dumps({"started": sorted(priorities.values()), "kept": kept,
+                      "ended": not set(executor_thread) & left}))
+    node.destroy_node()
+    rclpy.shutdown()
+""")
+
+
+@pytest.mark.skipif(not fifo_permitted(), reason="SCHED_FIFO not permitted here")
+@pytest.mark.parametrize(("priority", "expected"), [(50, 49), (1, 1)])
+def test_a_thread_steps_one_fifo_priority_below_its_creator(priority: int, expected: int
+                                                           ) -> None:
+    got = run_code(STEP_DOWN.format(priority=priority))
+    assert got == {"returned": expected, "child": expected, "child_policy": os.SCHED_FIFO,
+                   "parent": priority}
+
+
+def test_under_the_normal_scheduler_a_thread_stays_there() -> None:
+    got = run_code(STEP_DOWN.format(priority=0))
+    assert got == {"returned": 0, "child": 0, "child_policy": os.SCHED_OTHER, "parent": 0}
+
+
+@pytest.mark.skipif(not fifo_permitted(), reason="SCHED_FIFO not permitted here")
+def test_the_background_executor_runs_below_the_cycle_and_stops_without_a_timeout() -> None:
+    got = run_code(EXECUTOR)
+    assert got["kept"] == [10]  # the cycle and the DDS threads
+    assert 9 in got["started"] and 10 not in got["started"]
+    assert got["ended"] is True
