@@ -108,6 +108,27 @@ def wait_for_counts(diagnostics: Collector, expected: dict[str, str],
     return counts()
 
 
+def backlog_is_published_in_order(krc: FakeKrc, diagnostics: Collector, k: int,
+                                  effort: list[float]) -> None:
+    """A backlog (here: queued while lwr_fri waits out its answer timeout): every measurement
+    published, in stamp order; the newest answered. ``k``: the next sequence number."""
+    count = len(krc.joints)
+    krc.send(measurement(k, k * 0.001))
+    wait_until(lambda: len(krc.joints) > count, "the unanswered measurement's state", 30.0)
+    krc.send(measurement(k + 1, (k + 1) * 0.001))
+    krc.send(measurement(k + 2, (k + 2) * 0.001))
+    wait_until(lambda: len(krc.joints) >= count + 3, "the backlog's joint states", 30.0)
+    states = krc.joints.snapshot()[count:]
+    assert [s.header.stamp.nanosec for s in states] == [seq * 1_000_000
+                                                      for seq in (k, k + 1, k + 2)]
+    cmd = TorqueCommand(name=list(JOINT_NAMES), effort=effort)
+    cmd.header.stamp = states[-1].header.stamp
+    krc.client.publish(TorqueCommand, "/torque_command", cmd)
+    raw = krc.answer(ANSWER_TIMEOUT_S + 1.0)
+    assert raw is not None and int(fri.decode_cmd(raw)["head"]["reflSeqCount"]) == k + 2
+    wait_for_counts(diagnostics, {"superseded": "1", "answered": "5", "accepted": str(k + 2)})
+
+
 def test_lwr_fri_answers_its_krc_and_refuses_every_hostile_datagram(tmp_path: Path) -> None:
     isolate_this_process()
     listen, krc_port, foreign_port = free_udp_ports(3)
@@ -169,7 +190,7 @@ def test_lwr_fri_answers_its_krc_and_refuses_every_hostile_datagram(tmp_path: Pa
         counts = wait_for_counts(diagnostics, expected)
         # the kernel may drop part of a burst when the socket buffer is full: that is UDP
         assert 50 < int(counts["foreign_sender"]) <= 101
-        assert node.running()
+        backlog_is_published_in_order(krc, diagnostics, k + 3, effort)  # and it still runs
         log = node.output()
         for reason in ("wrong_size", "wrong_datagram_id", "not_finite", "repeated_sequence",
                        "old_sequence", "foreign_sender"):

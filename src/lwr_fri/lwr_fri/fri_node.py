@@ -5,11 +5,11 @@ One cycle, in the main thread (the hot path of `saip_common.hot_loop`, as lwr_si
 controller's):
 
 1. wait for a measurement datagram on ``listen_host:listen_port``; take whatever else is
-   queued too and judge every one (`lwr_fri.endpoint`): only the newest valid one is used,
-   the others count as superseded. Refused datagrams are counted by reason and logged
-   (throttled);
-2. publish it on ``joint_states`` (raw CDR) with its stamp, and every ``status_decimation``
-   measurements ``/lwr_sim/link_status`` from its interface fields;
+   queued too and judge every one (`lwr_fri.endpoint`): only the newest valid one is
+   answered, the others count as superseded. Refused datagrams are counted by reason and
+   logged (throttled);
+2. publish it on ``joint_states`` (raw CDR) with its stamp, after the superseded ones, and
+   every ``status_decimation`` measurements ``/lwr_sim/link_status`` from its interface fields;
 3. take ``torque_command`` until the one carrying this stamp arrives, at most
    ``answer_timeout`` (0: the KRC's cycle); answer with one ``tFriCmdData`` (joint impedance,
    zero stiffness, ``addJntTrq`` = the efforts) to the address the measurement came from.
@@ -32,6 +32,7 @@ from lwr_description import BASE_FRAME, JOINT_NAMES
 from lwr_fri.endpoint import FriEndpoint, Received
 from lwr_fri.link_status import datagram_status, link_status_msg
 from lwr_fri.parameters import SCHEMA, FriParameters
+from lwr_fri.remote import Measurement
 from saip_common.cdr import CdrError, JointStateEncoder, TorqueCommandDecoder
 from saip_common.hot_loop import CYCLE_QOS, PUBLISH_QOS, GcPacer, HotSubscription, run_cycle_node
 from saip_common.ros import ParameterBinding
@@ -96,9 +97,12 @@ class LwrFriNode(Node):
             gc_pacer.stop()
 
     def _cycle(self, got: Received, accepted: int) -> None:
+        # A stall's backlog first, in stamp order: observers (a bag) get every measurement and
+        # the controller's stamps stay in order; it answers the newest it takes, as always.
+        for older in got.superseded:
+            self._publish_state(older)
         m = got.measurement
-        sec, nanosec = divmod(m.stamp_ns, NS_PER_S)
-        self._pub_state.publish(self._encoder.encode(sec, nanosec, m.q, m.qd, m.tau_msr))
+        sec, nanosec = self._publish_state(m)
         p = self._params.current
         tau = self._answer_for(m.stamp_ns, got.received + (p.answer_timeout
                                                            or m.cmd_sample_time))
@@ -115,6 +119,12 @@ class LwrFriNode(Node):
                 m, sec, nanosec, e.turnaround(),
                 {**a, "cycles": e.remote.counts["accepted"], "answered": e.answered,
                  "consecutive_misses": a["consecutive_unanswered"], "faults": e.faults}))
+
+    def _publish_state(self, m: Measurement) -> tuple[int, int]:
+        """``m`` on ``joint_states``; its stamp (s, ns)."""
+        sec, nanosec = divmod(m.stamp_ns, NS_PER_S)
+        self._pub_state.publish(self._encoder.encode(sec, nanosec, m.q, m.qd, m.tau_msr))
+        return sec, nanosec
 
     def _answer_for(self, wanted_ns: int, deadline: float) -> np.ndarray | None:
         """The efforts of the torque_command stamped ``wanted_ns``, taken until ``deadline``
