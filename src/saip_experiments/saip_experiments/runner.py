@@ -298,12 +298,21 @@ def _run_once(scenario: Scenario, out_dir: Path, clock_mode: str,
         event_cycles = driver.run(scenario, on_progress)
         _stop_recording(recorder, control if driver.lockstep else None, bag,
                         round(scenario.duration / PERIOD_S))
-        for proc in loop:
-            if not proc.running():
-                raise RuntimeError(f"{proc.name} died during the run:\n{proc.output()}")
+        _end_loop(loop, driver.lockstep)
     return RunResult(scenario, out_dir, bag, clock_mode, time.monotonic() - started,
                      event_cycles, {p.name: p.log_path for p in procs.processes}, loop_record,
                      link)
+
+
+def _end_loop(loop: list[RosProcess], lockstep: bool) -> None:
+    """Check that every loop process lived through the run; in real time, stop the simulator
+    first: its loop record (the run's loop figures) then ends with the run, not with the
+    cycles it would count as missed while the controller, stopped before it, shuts down."""
+    for proc in loop:
+        if not proc.running():
+            raise RuntimeError(f"{proc.name} died during the run:\n{proc.output()}")
+    if not lockstep:
+        next(proc for proc in loop if proc.name == "lwr_sim").stop()
 
 
 def loop_args(scenario: Scenario, clock_mode: str, loop_record: Path | None, link: str
