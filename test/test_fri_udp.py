@@ -87,31 +87,34 @@ class FakeKrc:
         return self.answer(ANSWER_TIMEOUT_S + 1.0)
 
 
+def latest_counts(diagnostics: Collector, node: str) -> dict[str, str]:
+    """A remote side's datagram counters as it last published them ({} before any)."""
+    name = f"{node}: FRI datagrams"
+    for msg in reversed(diagnostics.snapshot()):
+        for status in msg.status:
+            if status.name == name:
+                return {kv.key: kv.value for kv in status.values}
+    return {}
+
+
 def wait_for_counts(diagnostics: Collector, expected: dict[str, str],
                     node: str = "lwr_fri") -> dict[str, str]:
     """A remote side's datagram counters once they read ``expected`` (all of them, as it last
     published them)."""
-    name = f"{node}: FRI datagrams"
-
-    def counts() -> dict[str, str]:
-        for msg in reversed(diagnostics.snapshot()):
-            for status in msg.status:
-                if status.name == name:
-                    return {kv.key: kv.value for kv in status.values}
-        return {}
-
     try:
-        wait_until(lambda: all(counts().get(k) == v for k, v in expected.items()),
-                   "the diagnostics counters", 30.0)
+        wait_until(lambda: all(latest_counts(diagnostics, node).get(k) == v
+                               for k, v in expected.items()), "the diagnostics counters", 30.0)
     except WaitTimeoutError:
-        raise AssertionError(f"expected {expected}, got {counts()}") from None
-    return counts()
+        raise AssertionError(f"expected {expected}, got {latest_counts(diagnostics, node)}"
+                             ) from None
+    return latest_counts(diagnostics, node)
 
 
 def backlog_is_published_in_order(krc: FakeKrc, diagnostics: Collector, k: int,
                                   effort: list[float]) -> None:
     """A backlog (here: queued while lwr_fri waits out its answer timeout): every measurement
     published, in stamp order; the newest answered. ``k``: the next sequence number."""
+    superseded = int(latest_counts(diagnostics, "lwr_fri")["superseded"])
     count = len(krc.joints)
     krc.send(measurement(k, k * 0.001))
     wait_until(lambda: len(krc.joints) > count, "the unanswered measurement's state", 30.0)
@@ -119,14 +122,15 @@ def backlog_is_published_in_order(krc: FakeKrc, diagnostics: Collector, k: int,
     krc.send(measurement(k + 2, (k + 2) * 0.001))
     wait_until(lambda: len(krc.joints) >= count + 3, "the backlog's joint states", 30.0)
     states = krc.joints.snapshot()[count:]
-    assert [s.header.stamp.nanosec for s in states] == [seq * 1_000_000
+    assert [s.header.stamp.nanosec for s in states] == [seq * 1_000_000 % 1_000_000_000
                                                       for seq in (k, k + 1, k + 2)]
     cmd = TorqueCommand(name=list(JOINT_NAMES), effort=effort)
     cmd.header.stamp = states[-1].header.stamp
     krc.client.publish(TorqueCommand, "/torque_command", cmd)
     raw = krc.answer(ANSWER_TIMEOUT_S + 1.0)
     assert raw is not None and int(fri.decode_cmd(raw)["head"]["reflSeqCount"]) == k + 2
-    wait_for_counts(diagnostics, {"superseded": "1", "answered": "5", "accepted": str(k + 2)})
+    wait_for_counts(diagnostics, {"superseded": str(superseded + 1), "answered": "5",
+                                  "accepted": str(k + 2)})
 
 
 def test_lwr_fri_answers_its_krc_and_refuses_every_hostile_datagram(tmp_path: Path) -> None:

@@ -89,6 +89,8 @@ class LwrFriNode(Node):
                 if got is not None and got.measurement.qd is not None:
                     accepted += 1
                     self._cycle(got, accepted)
+                elif got is not None:  # a new session's first: no answer, but its backlog
+                    self._publish_backlog(got)
                 if time.monotonic() >= next_diagnostics:
                     self._publish_diagnostics()
                     next_diagnostics = time.monotonic() + self._params.current.diagnostics_period
@@ -97,10 +99,7 @@ class LwrFriNode(Node):
             gc_pacer.stop()
 
     def _cycle(self, got: Received, accepted: int) -> None:
-        # A stall's backlog first, in stamp order: observers (a bag) get every measurement and
-        # the controller's stamps stay in order; it answers the newest it takes, as always.
-        for older in got.superseded:
-            self._publish_state(older)
+        self._publish_backlog(got)
         m = got.measurement
         sec, nanosec = self._publish_state(m)
         p = self._params.current
@@ -119,6 +118,14 @@ class LwrFriNode(Node):
                 m, sec, nanosec, e.turnaround(),
                 {**a, "cycles": e.remote.counts["accepted"], "answered": e.answered,
                  "consecutive_misses": a["consecutive_unanswered"], "faults": e.faults}))
+
+    def _publish_backlog(self, got: Received) -> None:
+        """The measurements ``got`` superseded, in stamp order, before ``got`` itself: observers
+        (a bag) get every one and the controller's stamps stay in order (it answers the
+        newest it takes). Each costs a publish (about 45 µs) of the newest's answer time: a
+        backlog of tens, after a stall of the node, leaves that answer late too."""
+        for older in got.superseded:
+            self._publish_state(older)
 
     def _publish_state(self, m: Measurement) -> tuple[int, int]:
         """``m`` on ``joint_states``; its stamp (s, ns)."""

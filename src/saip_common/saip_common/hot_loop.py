@@ -33,7 +33,6 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerGuardCondition
 from rclpy.subscription import Subscription
-from rclpy.task import Future
 
 from saip_common.realtime import SCHEMA as REALTIME_SCHEMA
 from saip_common.realtime import apply_realtime, step_down_priority
@@ -121,35 +120,45 @@ class BackgroundExecutor:
     of Python with the executor's wait set) ran to its end before the cycle thread, or the DDS
     thread that wakes it, could run: in `make bench` most late answers came every 100 ms, at
     the rate of its setpoints (docs/performance.md). Below it, the cycle preempts the callback
-    at once and waits for the GIL at most a switch interval (`SWITCH_INTERVAL_S`).
+    at once and then waits for the GIL about a switch interval (`SWITCH_INTERVAL_S`).
 
     It waits without a timeout (an idle executor woke ten times a second to rebuild its wait
-    set, under the GIL) and is stopped through a future and a wake-up; only once its thread has
-    ended is ``executor.shutdown()`` called: rclpy's shutdown destroys the executor's guard
-    conditions at once, and a thread still waiting on them then crashed the node at exit
-    (SIGSEGV in 4 of 25 SIGINT stops, seen in CI).
+    set, under the GIL); a guard condition of the node wakes it to stop (a wake-up of the
+    executor itself does not end ``spin_once``, and ``spin_once_until_future_complete`` adds a
+    callback to its future at every call). Only once its thread has ended is
+    ``executor.shutdown()`` called: rclpy's shutdown destroys the executor's guard conditions
+    at once, and a thread still waiting on them then crashed the node at exit (SIGSEGV in 4 of
+    25 SIGINT stops, seen in CI).
     """
 
     def __init__(self, node: Node) -> None:
         self.executor = SingleThreadedExecutor(context=node.context)
         self.executor.add_node(node)
-        self._stopped = Future()
+        self._stop = threading.Event()
+        self._wake = node.create_guard_condition(_woken)
+        self._logger = node.get_logger()
         self._thread = threading.Thread(target=self._spin, name=f"{node.get_name()}_executor",
                                         daemon=True)
         self._thread.start()
 
     def _spin(self) -> None:
-        step_down_priority()
+        priority = step_down_priority()
+        if priority:
+            self._logger.info(f"executor: SCHED_FIFO {priority}")
         with suppress(ExternalShutdownException):
-            while not self._stopped.done():
-                self.executor.spin_once_until_future_complete(self._stopped)
+            while not self._stop.is_set():
+                self.executor.spin_once()
 
     def shutdown(self) -> None:
         """Stop spinning, wait for the thread, then release the executor."""
-        self._stopped.set_result(None)
-        self.executor.wake()
+        self._stop.set()
+        self._wake.trigger()
         self._thread.join()
         self.executor.shutdown()
+
+
+def _woken() -> None:
+    """The stop guard condition's callback: returning from it ends the executor's wait."""
 
 
 class GcPacer:

@@ -37,7 +37,8 @@ class RealtimeParameters:
         50, ParamType.INTEGER, "1",
         "SCHED_FIFO priority of the node's cycle and DDS threads, as ros2_control's "
         "controller_manager thread_priority; its executor (services, parameters, setpoints) "
-        "runs one below, so a callback never holds up a cycle; 0: the normal scheduler.",
+        "runs one below, so a callback no longer keeps the cycle off its CPU (keep it >= 2); "
+        "0: the normal scheduler.",
         minimum=0, maximum=99, read_only=True)
     cpu_affinity: int = param(
         -1, ParamType.INTEGER, "CPU",
@@ -129,13 +130,14 @@ def apply_realtime(
 
 
 def step_down_priority() -> int:
-    """Put the calling thread one SCHED_FIFO priority below the one it inherited (at 1 it
-    stays); the priority in force, 0 under the normal scheduler.
+    """Put the calling thread one SCHED_FIFO priority below the one it inherited; the priority
+    in force, 0 under the normal scheduler. At 1 it stays 1: a callback then holds the cycle
+    off its CPU again, as before this step (docs/performance.md).
 
     For a node's background executor: the cycle thread and the DDS threads that wake it must
     preempt a service or setpoint callback, and the callback must still preempt other
     processes' work below the loop (the recorder at 40)."""
-    if os.sched_getscheduler(0) != os.SCHED_FIFO:
+    if os.sched_getscheduler(0) & ~os.SCHED_RESET_ON_FORK != os.SCHED_FIFO:  # (chrt -R)
         return 0
     priority = os.sched_getparam(0).sched_priority
     if priority > 1:

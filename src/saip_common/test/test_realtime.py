@@ -103,6 +103,8 @@ STEP_DOWN = textwrap.dedent("""
     from saip_common.realtime import step_down_priority
     if {priority}:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param({priority}))
+    else:  # whatever the test process runs under
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
     got = {{}}
     def child():
         got["returned"] = step_down_priority()
@@ -133,14 +135,20 @@ EXECUTOR = textwrap.dedent("""
         time.sleep(0.01)
     kept = sorted({os.sched_getparam(t).sched_priority for t in before})
     executor_thread = [t for t, p in priorities.items() if p == 9]
-    background.shutdown()  # returns once the thread has ended: no timeout wakes it
+    def switches():  # the times the idle executor's thread woke up and waited again
+        status = open(f"/proc/self/task/{executor_thread[0]}/status").read()
+        return int(status.split("voluntary_ctxt_switches:")[1].split()[0])
+    idle = switches()
+    time.sleep(1.0)
+    idle = switches() - idle
+    background.shutdown()  # its guard condition wakes the thread: no timeout does
     deadline = time.monotonic() + 5.0  # the OS thread exits just after Python's join
     while (left := {int(t) for t in os.listdir("/proc/self/task")}) & set(executor_thread):
         if time.monotonic() > deadline:
             break
         time.sleep(0.01)
     print(json.dumps({"started": sorted(priorities.values()), "kept": kept,
-                      "ended": not set(executor_thread) & left}))
+                      "ended": not set(executor_thread) & left, "idle_wakes": idle}))
     node.destroy_node()
     rclpy.shutdown()
 """)
@@ -161,8 +169,9 @@ def test_under_the_normal_scheduler_a_thread_stays_there() -> None:
 
 
 @pytest.mark.skipif(not fifo_permitted(), reason="SCHED_FIFO not permitted here")
-def test_the_background_executor_runs_below_the_cycle_and_stops_without_a_timeout() -> None:
+def test_the_background_executor_runs_below_the_cycle_idles_and_ends_at_shutdown() -> None:
     got = run_code(EXECUTOR)
     assert got["kept"] == [10]  # the cycle and the DDS threads
     assert 9 in got["started"] and 10 not in got["started"]
     assert got["ended"] is True
+    assert got["idle_wakes"] <= 2  # idle, it waits: no timeout wakes it (polling: 10 a second)

@@ -312,7 +312,9 @@ def _end_loop(loop: list[RosProcess], lockstep: bool) -> None:
         if not proc.running():
             raise RuntimeError(f"{proc.name} died during the run:\n{proc.output()}")
     if not lockstep:
-        next(proc for proc in loop if proc.name == "lwr_sim").stop()
+        sim = next(proc for proc in loop if proc.name == "lwr_sim")
+        if sim.stop() != 0:  # then its loop record may be missing or cut short
+            raise RuntimeError(f"lwr_sim did not stop cleanly:\n{sim.output()}")
 
 
 def loop_args(scenario: Scenario, clock_mode: str, loop_record: Path | None, link: str
