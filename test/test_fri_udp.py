@@ -20,7 +20,7 @@ from saip_common import fri_protocol as fri
 from saip_experiments.analysis import read_bag, run_summary
 from saip_experiments.demo import report
 from saip_experiments.offline import run_offline
-from saip_experiments.processes import installed_executable, wait_until
+from saip_experiments.processes import RosProcess, installed_executable, wait_until
 from saip_experiments.runner import free_udp_ports, run_scenario
 from saip_experiments.scenario import load_scenario, scenario_from_dict
 from saip_experiments.system import Collector, SystemClient
@@ -110,10 +110,11 @@ def wait_for_counts(diagnostics: Collector, expected: dict[str, str],
     return latest_counts(diagnostics, node)
 
 
-def backlog_is_published_in_order(krc: FakeKrc, diagnostics: Collector, k: int,
-                                  effort: list[float]) -> None:
+def backlog_is_published_in_order(node: RosProcess, krc: FakeKrc, diagnostics: Collector,
+                                  k: int, effort: list[float]) -> None:
     """A backlog (here: queued while lwr_fri waits out its answer timeout): every measurement
     published, in stamp order; the newest answered. ``k``: the next sequence number."""
+    assert node.running()
     superseded = int(latest_counts(diagnostics, "lwr_fri")["superseded"])
     count = len(krc.joints)
     krc.send(measurement(k, k * 0.001))
@@ -194,7 +195,7 @@ def test_lwr_fri_answers_its_krc_and_refuses_every_hostile_datagram(tmp_path: Pa
         counts = wait_for_counts(diagnostics, expected)
         # the kernel may drop part of a burst when the socket buffer is full: that is UDP
         assert 50 < int(counts["foreign_sender"]) <= 101
-        backlog_is_published_in_order(krc, diagnostics, k + 3, effort)  # and it still runs
+        backlog_is_published_in_order(node, krc, diagnostics, k + 3, effort)
         log = node.output()
         for reason in ("wrong_size", "wrong_datagram_id", "not_finite", "repeated_sequence",
                        "old_sequence", "foreign_sender"):

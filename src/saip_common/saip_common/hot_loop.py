@@ -116,11 +116,12 @@ class BackgroundExecutor:
     """A SingleThreadedExecutor spinning one node in a daemon thread (services, parameters,
     setpoints), one SCHED_FIFO priority below the cycle (`realtime.step_down_priority`).
 
-    Why below: at the cycle's own priority on the cycle's CPU, a callback (a setpoint, 0.2-1 ms
-    of Python with the executor's wait set) ran to its end before the cycle thread, or the DDS
-    thread that wakes it, could run: in `make bench` most late answers came every 100 ms, at
-    the rate of its setpoints (docs/performance.md). Below it, the cycle preempts the callback
-    at once and then waits for the GIL about a switch interval (`SWITCH_INTERVAL_S`).
+    Why below: at the cycle's own priority on the cycle's CPU, a callback (a setpoint: 0.4 ms of
+    Python with the executor's wait set, 1.3 ms when they come 100 ms apart) ran to its end
+    before the cycle thread, or the DDS thread that wakes it, could run: in `make bench` most
+    late answers came every 100 ms, at the rate of its setpoints (docs/performance.md). Below
+    it, the cycle preempts the callback at once and then waits for the GIL about a switch
+    interval (`SWITCH_INTERVAL_S`).
 
     It waits without a timeout (an idle executor woke ten times a second to rebuild its wait
     set, under the GIL); a guard condition of the node wakes it to stop (a wake-up of the

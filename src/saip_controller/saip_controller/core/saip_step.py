@@ -308,7 +308,7 @@ class SaipController:
             from . import compiled_step  # noqa: PLC0415
 
             if compiled_step.covers(p, G_init.has_coupling):
-                form = compiled_step.kernel_parameters(p, G_init._tr_g_o)
+                form = compiled_step.kernel_parameters(p, float(np.trace(G_init.G_o)))
                 kernel = compiled_step.saip_cycle
                 kernel_args = (G_init.K_t, G_init.G_o, form.scalars, form.flags, b, limit,
                                neg_limit, *self._tanks.ledger)
