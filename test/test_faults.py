@@ -231,7 +231,7 @@ def test_parameter_changes_at_100_hz_each_apply_at_a_cycle_boundary(tmp_path: Pa
         states = system.states.snapshot()[first:]
         link = system.link.snapshot()[-1]
 
-        def changes_reported() -> int:  # /diagnostics comes once a second
+        def changes_reported() -> int:  # /diagnostics comes every diagnostics_period
             values = diagnostic_values(system.diagnostics.snapshot()[-1], "inputs")[2]
             return int(values["parameter_changes"])
 

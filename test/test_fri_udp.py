@@ -219,7 +219,7 @@ def test_the_controller_as_the_remote_side_answers_its_krc_and_refuses_hostile_d
             installed_executable("saip_controller"), "--ros-args", "-p", "link:=fri_udp",
             "-p", f"listen_port:={listen}", "-p", f"krc_port:={krc_port}",
             "-p", "status_decimation:=1", "-p", "state_timeout:=60.0",
-            "-p", "thread_priority:=0"])
+            "-p", "diagnostics_period:=0.2", "-p", "thread_priority:=0"])
         client.wait_for_publisher("/joint_states", "saip_controller", 60.0, node)
         status = client.collect(LinkStatus, "/lwr_sim/link_status")
         diagnostics = client.collect(DiagnosticArray, "/diagnostics")

@@ -45,6 +45,7 @@ def test_parameter_from_command_line_then_get_and_set(
 @pytest.mark.parametrize(("value", "reason"), [
     ("tank_mode:=soft", "one of"),  # the schema's refusal
     ("feedforward_energy_horizon:=-1.0", "out of range"),  # rclpy's range check
+    ("diagnostics_period:=0.01", "out of range"),  # the report's own schema
 ])
 def test_invalid_start_up_parameter_is_refused_with_its_reason(tmp_path: Path, value: str,
                                                                reason: str) -> None:

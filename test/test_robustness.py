@@ -99,12 +99,21 @@ def robot(tmp_path_factory: pytest.TempPathFactory) -> Iterator[FakeRobot]:
     isolate_this_process()
     with ProcessGroup(tmp_path_factory.mktemp("lone")) as procs, SystemClient() as client:
         procs.start("saip_controller", [installed_executable("saip_controller"), *ros_args(
-            f"state_timeout:={STATE_TIMEOUT_S}")])
+            f"state_timeout:={STATE_TIMEOUT_S}", "diagnostics_period:=0.2")])
         fake = FakeRobot(client)
         wait_until(lambda: len(fake.diagnostics) > 0, "the controller's diagnostics", 60.0)
         fake.answer(fake.send())
         yield fake
         assert_torques_safe(fake.commands.snapshot())
+
+
+def test_diagnostics_come_every_diagnostics_period(robot: FakeRobot) -> None:
+    """Started with diagnostics_period:=0.2: about five reports a second, where the default
+    period gives one (its range is checked at start-up: test_node_executables)."""
+    start = len(robot.diagnostics)
+    time.sleep(2.0)
+    reports = len(robot.diagnostics) - start
+    assert 5 <= reports <= 11, reports
 
 
 def test_malformed_joint_states_are_refused_counted_and_never_answered(

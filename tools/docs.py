@@ -16,10 +16,12 @@ from lwr_fri.parameters import SCHEMA as FRI_SCHEMA
 from lwr_sim.sim_parameters import SCHEMA as SIM_SCHEMA
 from saip_common.realtime import SCHEMA as REALTIME_SCHEMA
 from saip_controller.core import SCHEMA as CONTROLLER_SCHEMA
+from saip_controller.diagnostics import REPORT_SCHEMA
 from saip_controller.link import LINK_SCHEMA
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 TABLES = {"saip_controller": CONTROLLER_SCHEMA, "saip_controller link": LINK_SCHEMA,
+          "saip_controller diagnostics": REPORT_SCHEMA,
           "lwr_sim": SIM_SCHEMA, "lwr_fri": FRI_SCHEMA, "realtime": REALTIME_SCHEMA}
 
 

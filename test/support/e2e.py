@@ -30,7 +30,8 @@ EFFORT_LIMITS = np.array(pin.buildModelFromUrdf(str(urdf_path())).effortLimit)
 
 
 # Lockstep runs flat out: a SCHED_FIFO controller would crowd out the recorder and the test.
-LOCKSTEP_CONTROLLER = ("thread_priority:=0",)
+# /diagnostics five times a second: a test that waits for a fresh report waits 0.2 s, not 1 s
+LOCKSTEP_CONTROLLER = ("thread_priority:=0", "diagnostics_period:=0.2")
 
 
 def ros_args(*overrides: str, remaps: Sequence[str] = ()) -> list[str]:

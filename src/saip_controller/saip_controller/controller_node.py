@@ -3,9 +3,9 @@
 A thin shell around `saip_controller.core.state_cycle.StateCycle`, the per-state rules it
 shares with the offline runner: every ``joint_states`` message is checked, run through the
 step, and answered on ``torque_command`` with the state's stamp; the step's figures go out on
-``~/state``, a summary on ``/diagnostics`` once a second. Setpoints come on ``~/target_pose``,
-``~/target_joints`` and ``~/target_path`` (trajectories, sampled at
-each state's stamp by `saip_controller.core.trajectory`); parameters are declared from the one
+``~/state``, a summary on ``/diagnostics`` every ``diagnostics_period``. Setpoints come on
+``~/target_pose``, ``~/target_joints`` and ``~/target_path`` (trajectories, sampled at each
+state's stamp by `saip_controller.core.trajectory`); parameters are declared from the one
 schema (`saip_controller.core.parameters`) and changed through the standard parameter services,
 validated there and applied at the next cycle. The policy for every refused input is in the
 README ("Failure behaviour").
@@ -47,7 +47,7 @@ from saip_common.stamps import NS_PER_S, stamp_ns
 from saip_controller.core import SCHEMA, RobotModel, SaipParameters, SaipTarget
 from saip_controller.core.state_cycle import CycleResult, StateCycle
 from saip_controller.core.trajectory import Plan
-from saip_controller.diagnostics import LoopStatistics
+from saip_controller.diagnostics import REPORT_SCHEMA, LoopStatistics
 from saip_controller.fri_link import FriRemoteLink
 from saip_controller.link import LINK_SCHEMA, require_gravity_by_robot
 from saip_controller.messages import (
@@ -65,7 +65,6 @@ from saip_msgs.msg import SaipState, TorqueCommand
 
 NODE_NAME = "saip_controller"
 SETPOINT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-DIAGNOSTICS_PERIOD_S = 1.0
 STATE_WAIT_S = 0.1  # longest wait for a state before the loop looks at diagnostics and shutdown
 
 
@@ -83,6 +82,7 @@ class SaipControllerNode(Node):
         self._order = JointOrder(self._model.joint_names)
         self._reach = self._model.reach_sphere()
         self._stats = LoopStatistics(self.get_name())
+        self._report_period = ParameterBinding(self, REPORT_SCHEMA).current.diagnostics_period
         self._published_H_d0: np.ndarray | None = None  # the target of _target_pose
         self._target_pose: tuple[float, ...] = ()  # ~/state.target_pose, as pose_values gives it
         self._last_report_wall = time.monotonic()
@@ -124,7 +124,7 @@ class SaipControllerNode(Node):
             while self.context.ok():
                 if cycle():
                     gc_pacer.cycle_done()
-                if time.monotonic() - self._last_report_wall >= DIAGNOSTICS_PERIOD_S:
+                if time.monotonic() - self._last_report_wall >= self._report_period:
                     self._report()
         finally:
             gc_pacer.stop()

@@ -1,9 +1,10 @@
 """What the controller node reports on /diagnostics, gathered cycle by cycle.
 
-The node feeds every cycle's figures and every refused input into `LoopStatistics`; once a
-second `report` turns the window into `diagnostic_msgs` statuses with OK/WARN/ERROR levels and
-starts a new window. Counters of refused inputs are totals since start (nothing is forgotten);
-rates, latencies and limit activity are per window.
+The node feeds every cycle's figures and every refused input into `LoopStatistics`; every
+``diagnostics_period`` (`ReportParameters`, a second by default) `report` turns the window into
+`diagnostic_msgs` statuses with OK/WARN/ERROR levels and starts a new window. Counters of
+refused inputs are totals since start (nothing is forgotten); rates, latencies and limit
+activity are per window.
 """
 
 from __future__ import annotations
@@ -15,14 +16,32 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
 from saip_common.percentiles import nearest_rank
+from saip_common.schema import ParamType, Schema, param
 from saip_controller.core import SaipOutput
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
-WINDOW_CAPACITY = 20_000  # cycles kept per window: 20 s at 1 kHz
+WINDOW_CAPACITY = 20_000  # cycles kept per window: 20 s at 1 kHz, twice the longest period
 # Setpoints faster than the 1 kHz loop overwrite each other unseen: worth a warning.
 SETPOINT_FLOOD_HZ = 1000.0
 # rmw's RMW_MESSAGE_INFO_SEQUENCE_NUMBER_UNSUPPORTED (UINT64_MAX), as rclpy passes it on.
 SEQUENCE_UNSUPPORTED = 2**64 - 1
+
+
+@dataclass(frozen=True)
+class ReportParameters:
+    """A validated snapshot of the report's parameter (construction validates)."""
+
+    diagnostics_period: float = param(
+        1.0, ParamType.DOUBLE, "s", "Publish /diagnostics, the figures of the loop since the "
+        "last report, this often (wall clock), as diagnostic_updater's period.",
+        minimum=0.1, maximum=10.0, read_only=True)
+
+    def __post_init__(self) -> None:
+        REPORT_SCHEMA.check(self)
+
+
+#: The schema: specs, validation, README table.
+REPORT_SCHEMA: Schema[ReportParameters] = Schema(ReportParameters)
 
 
 @dataclass
