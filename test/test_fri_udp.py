@@ -167,6 +167,7 @@ def test_lwr_fri_answers_its_krc_and_refuses_every_hostile_datagram(tmp_path: Pa
         hostile = [(good[:-4], krc.sock), (good + bytes(4), krc.sock),
                    (good[:6] + b"\x05\x20" + good[8:], krc.sock), (bytes(nan), krc.sock),
                    (measurement(k - 1, 0.0), krc.sock), (measurement(k - 2, 0.0), krc.sock),
+                   (measurement(k, 3e9), krc.sock), (measurement(k + 1, 3e9), krc.sock),
                    (good, foreign)]
         published = len(krc.joints)
         for raw_bad, sock in hostile:
@@ -190,7 +191,7 @@ def test_lwr_fri_answers_its_krc_and_refuses_every_hostile_datagram(tmp_path: Pa
         wait_until(lambda: status.snapshot() and status.snapshot()[-1].rejected == 1,
                    "the rejected torque in the link status", 30.0)
         expected = {"wrong_size": "2", "wrong_datagram_id": "1", "not_finite": "1",
-                    "repeated_sequence": "1", "old_sequence": "1",
+                    "repeated_sequence": "1", "old_sequence": "1", "bad_timestamp": "2",
                     "rejected": "1", "answered": "4", "accepted": str(k + 2)}
         counts = wait_for_counts(diagnostics, expected)
         # the kernel may drop part of a burst when the socket buffer is full: that is UDP
@@ -198,7 +199,7 @@ def test_lwr_fri_answers_its_krc_and_refuses_every_hostile_datagram(tmp_path: Pa
         backlog_is_published_in_order(node, krc, diagnostics, k + 3, effort)
         log = node.output()
         for reason in ("wrong_size", "wrong_datagram_id", "not_finite", "repeated_sequence",
-                       "old_sequence", "foreign_sender"):
+                       "old_sequence", "bad_timestamp", "foreign_sender"):
             assert f"refused ({reason})" in log
         assert "torque command rejected (not finite)" in log
         foreign.close()
@@ -251,7 +252,8 @@ def test_the_controller_as_the_remote_side_answers_its_krc_and_refuses_hostile_d
         for raw_bad, sock in ((good[:-4], krc.sock), (good[:6] + b"\x05\x20" + good[8:],
                                                         krc.sock),
                               (bytes(nan), krc.sock), (measurement(seq - 1, 0.0), krc.sock),
-                              (good, foreign)):
+                              (measurement(seq, 3e9), krc.sock),
+                              (measurement(seq + 1, 3e9), krc.sock), (good, foreign)):
             krc.send(raw_bad, sock)
         assert krc.answer(0.5) is None  # none of them is answered
         krc.send(good)  # the stream goes on with the next valid one
@@ -262,7 +264,8 @@ def test_the_controller_as_the_remote_side_answers_its_krc_and_refuses_hostile_d
             foreign.recv(65536)
         counts = wait_for_counts(diagnostics, {
             "wrong_size": "1", "wrong_datagram_id": "1", "not_finite": "1",
-            "repeated_sequence": "1", "foreign_sender": "1", "answered": str(seq - 1),
+            "repeated_sequence": "1", "bad_timestamp": "2", "foreign_sender": "1",
+            "answered": str(seq - 1),
             "accepted": str(seq)}, "saip_controller")
         assert counts["unanswered"] == "0"
 
@@ -272,7 +275,7 @@ def test_the_controller_as_the_remote_side_answers_its_krc_and_refuses_hostile_d
         assert node.running()
         log = node.output()
         for reason in ("wrong_size", "wrong_datagram_id", "not_finite", "repeated_sequence",
-                       "foreign_sender"):
+                       "bad_timestamp", "foreign_sender"):
             assert f"refused ({reason})" in log
         foreign.close()
         krc.sock.close()

@@ -10,9 +10,13 @@ What the packet does not carry is derived here:
 - the stamp [ns]: the KRC's ``timestamp`` (float32 seconds) anchors a session, rounded to the
   sample time; from there the stamp advances by exactly one sample time per sequence step, so
   stamps are exact integers however long the run (float32 seconds lose the millisecond after
-  ~2 h). A timestamp more than `RESYNC_S` away from that count (the KRC restarted, the
-  simulator was reset) starts a new session, as do `RESYNC_RUN` consecutive datagrams that
-  look old but follow each other (the KRC's counter restarted);
+  ~2 h). A datagram that breaks the stream — a timestamp more than `RESYNC_S` away from that
+  count (the KRC restarted, the simulator was reset), another sample time, or a step ahead of
+  more than `RESYNC_RUN` sequence numbers — starts a new session only once the next datagram
+  follows it (sequence + 1): alone it is refused (``unconfirmed_session``), so one stray or
+  forged datagram from the KRC's address cannot cut the stream it does not belong to.
+  `RESYNC_RUN` consecutive datagrams that look old but follow each other (the KRC's counter
+  restarted) start one too;
 - the joint velocity [rad/s]: FRI 1.0 measures positions only, so q̇ is the backward
   difference of the last two accepted positions over the sample times between them. The
   first datagram of a session has no velocity (``qd`` None): the node does not publish it.
@@ -34,9 +38,12 @@ from saip_common.schema import ParameterError
 Array = NDArray[np.float64]
 RESYNC_S = 1.0  # [s] timestamp vs counted stamp beyond which a new session starts
 RESYNC_RUN = 10  # consecutive old-looking but successive datagrams that restart the session
+# [s] timestamps at or above are refused: stamps are int32 seconds (2^31 s), and a session's
+# counted stamp may run RESYNC_S ahead of its timestamp
+MAX_TIMESTAMP_S = 2.0**30
 _NEWER = 0x8000  # sequence steps below this are newer (half the uint16 range)
 _STATES = {s.value: s for s in FriState}  # an unknown state reads as OFF
-_QUALITIES = {q.value: q for q in FriQuality}
+_QUALITIES = {q.value: q for q in FriQuality}  # an unknown quality reads as UNACCEPTABLE
 
 
 class Refusal(NamedTuple):
@@ -79,6 +86,7 @@ class RemoteSide:
         self._last_seq: int | None = None
         self._stale_seq: int | None = None
         self._stale_run = 0
+        self._candidate: tuple[int, int] | None = None  # (seq, period) of a refused break
         self._anchor_ns = 0
         self._count = 0  # sequence steps since the session's anchor
         self._period_ns = 0
@@ -99,26 +107,14 @@ class RemoteSide:
                                 f"{msr.desired_msr_sample_time} s, desiredCmdSampleTime "
                                 f"{msr.desired_cmd_sample_time} s")
         seq = msr.send_seq
+        if not 0.0 <= msr.timestamp < MAX_TIMESTAMP_S:
+            return self._refuse("bad_timestamp", f"timestamp {msr.timestamp} s, not in "
+                                f"[0, {MAX_TIMESTAMP_S:.0f}) s")
         timestamp_ns = round(msr.timestamp * 1e9)
-        step = None if self._last_seq is None else (seq - self._last_seq) & 0xFFFF
-        new_session = step is None or period_ns != self._period_ns
-        if not new_session and (step == 0 or step >= _NEWER):
-            successive = (self._stale_seq is not None
-                          and (seq - self._stale_seq) & 0xFFFF == 1)
-            self._stale_run = self._stale_run + 1 if successive else 1
-            self._stale_seq = seq
-            if self._stale_run < RESYNC_RUN:
-                return self._refuse("repeated_sequence" if step == 0 else "old_sequence",
-                                    f"sendSeqCount {seq} after {self._last_seq}")
-            new_session = True
-        self._stale_seq, self._stale_run = None, 0
-        if step is not None and not new_session:
-            self._count += step
-            counted_ns = self._anchor_ns + self._count * period_ns
-            if abs(counted_ns - timestamp_ns) > RESYNC_S * 1e9:
-                new_session = True
-            else:
-                self.counts["lost"] += step - 1
+        placed = self._place(seq, timestamp_ns, period_ns)
+        if isinstance(placed, Refusal):
+            return placed
+        new_session, step = placed
         q = msr.msr_jnt_pos
         if new_session:
             self.counts["sessions"] += 1
@@ -133,10 +129,44 @@ class RemoteSide:
         return Measurement(
             stamp_ns=self._anchor_ns + self._count * period_ns, seq=seq, q=q, qd=qd,
             tau_msr=msr.msr_jnt_trq, state=_STATES.get(msr.state, FriState.OFF),
-            quality=_QUALITIES[min(msr.quality, FriQuality.PERFECT)],
+            quality=_QUALITIES.get(msr.quality, FriQuality.UNACCEPTABLE),
             braking=msr.power == 0, answer_rate=msr.answer_rate, latency=msr.latency,
             jitter=msr.jitter, miss_rate=msr.miss_rate, miss_counter=msr.miss_counter,
             cmd_sample_time=msr.desired_cmd_sample_time, new_session=new_session)
+
+    def _place(self, seq: int, timestamp_ns: int, period_ns: int
+               ) -> tuple[bool, int | None] | Refusal:
+        """Where a valid datagram falls in the stream (module docstring): (new session, its
+        sequence step from the last accepted), or why it is refused."""
+        step = None if self._last_seq is None else (seq - self._last_seq) & 0xFFFF
+        new_session = step is None
+        if not new_session and period_ns == self._period_ns and (step == 0 or step >= _NEWER):
+            successive = (self._stale_seq is not None
+                          and (seq - self._stale_seq) & 0xFFFF == 1)
+            self._stale_run = self._stale_run + 1 if successive else 1
+            self._stale_seq = seq
+            if self._stale_run < RESYNC_RUN:
+                return self._refuse("repeated_sequence" if step == 0 else "old_sequence",
+                                    f"sendSeqCount {seq} after {self._last_seq}")
+            new_session = True
+        self._stale_seq, self._stale_run = None, 0
+        if step is not None and not new_session:
+            counted_ns = self._anchor_ns + (self._count + step) * period_ns
+            if (period_ns != self._period_ns or step > RESYNC_RUN
+                    or abs(counted_ns - timestamp_ns) > RESYNC_S * 1e9):
+                candidate = self._candidate
+                if not (candidate is not None and (seq - candidate[0]) & 0xFFFF == 1
+                        and period_ns == candidate[1]):
+                    self._candidate = (seq, period_ns)
+                    return self._refuse("unconfirmed_session", f"sendSeqCount {seq} after "
+                                        f"{self._last_seq}, timestamp {timestamp_ns * 1e-9} s: "
+                                        "a new session once the next datagram follows it")
+                new_session = True
+            else:
+                self._count += step
+                self.counts["lost"] += step - 1
+        self._candidate = None
+        return new_session, step
 
     def _refuse(self, reason: str, detail: str) -> Refusal:
         self.counts[reason] += 1

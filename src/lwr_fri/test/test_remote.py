@@ -168,14 +168,65 @@ def test_a_replayed_burst_of_old_datagrams_does_not_resync() -> None:
     assert side.counts["sessions"] == 1
 
 
-def test_a_timestamp_jump_starts_a_new_session() -> None:
-    """lwr_sim's ~/reset puts its clock back to 0 while its sequence counter goes on."""
+def test_a_timestamp_jump_starts_a_new_session_once_the_next_datagram_follows_it() -> None:
+    """lwr_sim's ~/reset puts its clock back to 0 while its sequence counter goes on: the first
+    datagram after it waits for the next one to confirm it, which starts the session."""
     side = RemoteSide("127.0.0.1")
     for k in range(3):
         accepted(side, datagram(1 + k, 5.0 + k * PERIOD))
-    m = accepted(side, datagram(4, 0.0))
-    assert m.new_session and m.qd is None and m.stamp_ns == 0
-    assert accepted(side, datagram(5, PERIOD)).stamp_ns == 1_000_000
+    refused(side, datagram(4, 0.0), "unconfirmed_session")
+    m = accepted(side, datagram(5, PERIOD))
+    assert m.new_session and m.qd is None and m.stamp_ns == 1_000_000
+    assert accepted(side, datagram(6, 2 * PERIOD)).stamp_ns == 2_000_000
+    assert side.counts["sessions"] == 2 and side.counts["unconfirmed_session"] == 1
+
+
+@pytest.mark.parametrize("forged", [
+    datagram(7, 60.0),  # the right sequence, a timestamp a minute ahead
+    datagram(500, 0.5),  # a consistent timestamp, 494 sequence numbers ahead
+    datagram(7, 0.006, desiredMsrSampleTime=0.002),  # another sample time
+])
+def test_one_datagram_that_breaks_the_stream_does_not_cut_it(forged: bytes) -> None:
+    """A stray or forged datagram from the KRC's address (any port when krc_port is 0) is
+    refused alone; the stream it does not belong to goes on as if it had not come."""
+    side = RemoteSide("127.0.0.1")
+    for k in range(6):
+        accepted(side, datagram(1 + k, k * PERIOD, q_at(k)))
+    refused(side, forged, "unconfirmed_session")
+    m = accepted(side, datagram(7, 6 * PERIOD, q_at(6)))
+    assert not m.new_session and m.stamp_ns == 6_000_000
+    np.testing.assert_allclose(m.qd, (q_at(6) - q_at(5)) / PERIOD, rtol=1e-12)
+    assert side.counts["sessions"] == 1 and side.counts["lost"] == 0
+
+
+def test_a_long_gap_starts_a_new_session_once_confirmed() -> None:
+    """More than RESYNC_RUN datagrams lost: the next two start a new session (no velocity
+    across a gap that long)."""
+    side = RemoteSide("127.0.0.1")
+    for k in range(3):
+        accepted(side, datagram(1 + k, k * PERIOD))
+    far = 3 + RESYNC_RUN + 1
+    refused(side, datagram(far, (far - 1) * PERIOD), "unconfirmed_session")
+    m = accepted(side, datagram(far + 1, far * PERIOD))
+    assert m.new_session and m.qd is None and m.stamp_ns == far * 1_000_000
+
+
+@pytest.mark.parametrize("timestamp", [-0.001, 3e9, 1e38])
+def test_a_timestamp_a_stamp_cannot_hold_is_refused(timestamp: float) -> None:
+    """Stamps are int32 seconds: a timestamp outside [0, 2^30) s would make the stamp of the
+    joint state it gives unpublishable; refused, and the stream goes on."""
+    side = RemoteSide("127.0.0.1")
+    accepted(side, datagram(1, 0.0, q_at(0)))
+    refused(side, datagram(2, timestamp), "bad_timestamp")
+    refused(side, datagram(3, timestamp), "bad_timestamp")
+    m = accepted(side, datagram(2, PERIOD, q_at(1)))
+    assert not m.new_session and m.stamp_ns == 1_000_000
+
+
+def test_an_unknown_quality_reads_as_unacceptable() -> None:
+    side = RemoteSide("127.0.0.1")
+    assert accepted(side, datagram(1, 0.0, quality=7)).quality is FriQuality.UNACCEPTABLE
+    assert accepted(side, datagram(2, PERIOD, quality=2)).quality is FriQuality.OK
 
 
 def test_an_unresolvable_krc_host_is_a_parameter_error() -> None:
