@@ -4,15 +4,15 @@ Runs one after the other, each in its own processes and ROS domain:
 
 1. the system: ``lwr_sim`` (realtime clock), ``saip_controller`` and ``saip_tools record`` as
    separate processes, the arm following a slow circle of pose setpoints, over the link of
-   ``--link``: ``dds`` (the topics), ``fri_udp`` (lwr_sim plays the KRC of FRI 1.0 over UDP
-   to ``lwr_fri`` on the controller's CPU, which talks to the controller over the topics), or
-   ``fri_udp_direct`` (the controller answers the datagrams itself, ``link:=fri_udp``);
-   with several links, one system run each, the first one's figures at the top level and
-   each other's under its name (its files in ``--out``/<link>); latency, period and
-   the command-mode share come from the simulator's own record of every cycle
-   (``loop_record_file``), the controller's compute time from ``~/state.compute_time`` in the
-   bag, which is also checked for lost messages (``bag``: contiguous states, a command and a
-   ``~/state`` for each answered one);
+   ``--link``: ``dds`` (the topics), ``fri_udp`` (lwr_sim plays the KRC of FRI 1.0 over UDP to
+   ``lwr_fri`` on the controller's CPU, which talks to the controller over the topics), or
+   ``fri_udp_direct`` (the controller answers the datagrams itself, ``link:=fri_udp``); with
+   several links (an FRI link always has dds beside it), one system run each, the first one's
+   figures at the top level and each other's under its name (its files in ``--out``/<link>);
+   latency, period and the command-mode share come from the simulator's own record of every
+   cycle (``loop_record_file``), the controller's compute time from ``~/state.compute_time`` in
+   the bag, which is also checked for lost messages (``bag``: contiguous states, a command and
+   a ``~/state`` for each answered one);
 2. ``floor``: the best loop this machine gives processes of the link's shape, in the same
    placement, with none of the project's work (`run_floor`): for ``dds`` the raw,
    hot-wait-set rclpy ping-pong; its round trips replayed through the FRI link; with several
@@ -533,7 +533,8 @@ def main() -> None:
     parser.add_argument("--by-hand-duration", type=float, default=15.0,
                         help="the README's by-hand start [s]; 0: not run")
     parser.add_argument("--link", nargs="+", choices=LINKS, default=["dds"],
-                        help="the loop's link; several: one system run each, side by side")
+                        help="the loop's link; several: one system run each, side by side "
+                        "(an FRI link always beside dds)")
     parser.add_argument("--node-param", action="append", default=[], metavar="NAME:=VALUE",
                         help="a parameter for both loop nodes (repeatable)")
     parser.add_argument("--sim-param", action="append", default=[], metavar="NAME:=VALUE",
@@ -551,17 +552,19 @@ def main() -> None:
     if not args.no_rt and not rt:
         print("bench: SCHED_FIFO not permitted here; default scheduling")
     clean_stale_shared_memory()
+    # an FRI loop's figures are read beside the DDS loop's: dds runs first unless named
+    links = list(dict.fromkeys(args.link if "dds" in args.link else ["dds", *args.link]))
     runs = {link: run_system(out if i == 0 else out / link, args.duration, rt,
                              args.record_all, tuple(args.loop_cpus),
                              None if args.recorder_cpu < 0 else args.recorder_cpu,
                              args.node_param, args.sim_param, args.controller_param,
                              link, args.remote_cpu)
-            for i, link in enumerate(dict.fromkeys(args.link))}
+            for i, link in enumerate(links)}
     if not args.skip_references:  # each system run beside the floor of its own shape
         for link, run in runs.items():
             run["floor"] = run_floor(out, args.floor_duration, rt, tuple(args.loop_cpus), link,
                                      args.remote_cpu)
-    result = runs.pop(args.link[0])
+    result = runs.pop(links[0])
     for link, other in runs.items():
         other["met"] = verdict(other)
         result[link] = other
@@ -578,7 +581,7 @@ def main() -> None:
     plot(out)
     print(json.dumps({k: v for k, v in result.items() if k != "processes"}, indent=2))
     if runs:
-        side_by_side({args.link[0]: result, **runs})
+        side_by_side({links[0]: result, **runs})
     print(f"bench: {out / 'loop.json'}, {out / 'loop.png'}")
 
 
