@@ -229,9 +229,10 @@ class FriLink:
         self._limits = limits
         self._n = len(limits.names)
         self._effort = np.asarray(limits.effort, dtype=float)
-        self._velocity = np.asarray(limits.velocity, dtype=float)
-        self._lower = np.asarray(limits.lower, dtype=float)
-        self._upper = np.asarray(limits.upper, dtype=float)
+        self._effort_negative = -self._effort
+        self._velocity_list = [float(v) for v in limits.velocity]
+        self._lower_list = [float(v) for v in limits.lower]
+        self._upper_list = [float(v) for v in limits.upper]
         self._drop_level = _DROP_LEVELS[params.quality_drop_level]
         window = params.quality_window
         self._window = LatencyWindow(window)
@@ -334,8 +335,10 @@ class FriLink:
         bridged = False
         if self._mode is Mode.COMMAND:
             if answered and self._answer is not None:
-                saturated = bool((np.abs(self._answer) > self._effort).any())
-                self._held = np.clip(self._answer, -self._effort, self._effort)
+                # np.clip's own value, by two ufuncs: np.clip costs 4 µs here
+                self._held = np.minimum(np.maximum(self._answer, self._effort_negative),
+                                        self._effort)
+                saturated = bool((self._held != self._answer).any())  # finite (on_command)
                 self._counts["saturated"] += int(saturated)
             else:
                 bridged = True
@@ -431,25 +434,26 @@ class FriLink:
 
     def _limit_violation(self, q: NDArray[np.float64] | None,
                          qd: NDArray[np.float64] | None) -> tuple[StopReason, str] | None:
-        """KRC axis monitoring: speed above the limit, or moving further out of the range."""
+        """KRC axis monitoring: speed above the limit, or moving further out of the range.
+
+        On Python floats: seven comparisons in a loop cost a fifth of the numpy calls on
+        7-vectors they replaced (10 µs a cycle, `FriLink.tick`'s largest share)."""
         if not self._p.limit_monitoring or qd is None:
             return None
-        qd = np.asarray(qd, dtype=float)
-        too_fast = np.abs(qd) > self._velocity
-        if too_fast.any():
-            i = int(too_fast.argmax())  # the first one
-            return (StopReason.VELOCITY_LIMIT,
-                    f"{self._limits.names[i]} at {qd[i]:.3f} rad/s, limit "
-                    f"{self._velocity[i]:.3f} rad/s")
+        speeds = np.asarray(qd, dtype=float).tolist()
+        for i, (v, limit) in enumerate(zip(speeds, self._velocity_list, strict=True)):
+            if abs(v) > limit:  # the first one
+                return (StopReason.VELOCITY_LIMIT,
+                        f"{self._limits.names[i]} at {v:.3f} rad/s, limit {limit:.3f} rad/s")
         if q is None:
             return None
-        q = np.asarray(q, dtype=float)
-        outward = ((q > self._upper) & (qd > 0.0)) | ((q < self._lower) & (qd < 0.0))
-        if outward.any():
-            i = int(outward.argmax())
-            return (StopReason.POSITION_LIMIT,
-                    f"{self._limits.names[i]} at {q[i]:.4f} rad moving out of "
-                    f"[{self._lower[i]:.4f}, {self._upper[i]:.4f}] rad")
+        for i, (x, v, lower, upper) in enumerate(zip(np.asarray(q, dtype=float).tolist(), speeds,
+                                                     self._lower_list, self._upper_list,
+                                                     strict=True)):
+            if (x > upper and v > 0.0) or (x < lower and v < 0.0):
+                return (StopReason.POSITION_LIMIT,
+                        f"{self._limits.names[i]} at {x:.4f} rad moving out of "
+                        f"[{lower:.4f}, {upper:.4f}] rad")
         return None
 
     def _stop(self, reason: StopReason, message: str) -> None:

@@ -281,7 +281,7 @@ def _record_world(tables: dict[str, _Table], rows: list[tuple[int, float, StepRe
     tables["/lwr_sim/tool_pose"].put_columns(ks, t, {
         **_axes("pose.position", column("tool_position")),
         **_axes("pose.orientation", column("tool_quat_wxyz"), "wxyz")})
-    link_sum = np.array([np.sum(r.link_wrenches, axis=0) for r in results])
+    link_sum = column("link_wrenches").sum(axis=1)  # over the links, as the node sums them
     for topic, wrench in (("/lwr_sim/contact_wrench", link_sum),
                           ("/lwr_sim/phantom_wrench", column("phantom_wrench"))):
         tables[topic].put_columns(ks, t, {**_axes("wrench.force", wrench[:, :3]),
@@ -302,8 +302,14 @@ def _record_controller(tables: dict[str, _Table],
         return np.array([getattr(out, name) for out in outs], dtype=float)
 
     def pose(prefix: str, poses: list[np.ndarray]) -> dict[str, np.ndarray]:
-        values = np.array([pose_values(H) for H in poses])  # the node's own conversion
-        return {f"{prefix}.{name}": values[:, i] for i, name in enumerate(_POSE_FIELDS)}
+        rows: list[tuple[float, ...]] = []
+        last: np.ndarray | None = None
+        for H in poses:  # the node's own conversion, once for a pose held over cycles
+            if H is not last:
+                last, values = H, pose_values(H)
+            rows.append(values)
+        table = np.array(rows)
+        return {f"{prefix}.{name}": table[:, i] for i, name in enumerate(_POSE_FIELDS)}
 
     tables["/torque_command"].put_columns(ks, t, {"effort": column("tau_applied")})
     fields = ("e_max", "p_max", "energy_kinetic", "energy_potential",
