@@ -318,6 +318,11 @@ class World:
         self._is_robot_body[self._robot_bodies] = True
         self._link_row = np.full(m.nbody, -1)
         self._link_row[self._link_ids] = np.arange(len(self._link_ids))
+        # Per contact, as Python ints and bools: a scene has a few contacts at most, and numpy
+        # calls over the contact arrays cost more than a loop over them (µs each)
+        self._geom_body = [int(b) for b in m.geom_bodyid]
+        self._robot_body = [bool(r) for r in self._is_robot_body]
+        self._link_row_of = [int(r) for r in self._link_row]
         self._tool_site = mujoco.mj_name2id(m, obj.mjOBJ_SITE, TOOL_SITE)
         self._phantom = mujoco.mj_name2id(m, obj.mjOBJ_BODY, PHANTOM_BODY)
         if self._phantom >= 0:
@@ -505,46 +510,50 @@ class World:
         if self._phantom < 0 or d.ncon == 0:
             return 0.0
         power = 0.0
-        contacts = d.contact
-        b1 = m.geom_bodyid[contacts.geom1]
-        b2 = m.geom_bodyid[contacts.geom2]
-        for i in np.flatnonzero(((b1 == self._phantom) & self._is_robot_body[b2])
-                                | ((b2 == self._phantom) & self._is_robot_body[b1])):
-            wrench = self._contact_force_world(int(i))
-            robot, sign = (int(b1[i]), 1.0) if b2[i] == self._phantom else (int(b2[i]), -1.0)
-            mujoco.mj_jac(m, d, self._jacp, None, contacts.pos[i], robot)
+        phantom, body_of, on_robot = self._phantom, self._geom_body, self._robot_body
+        for i in range(d.ncon):
+            contact = d.contact[i]
+            b1, b2 = body_of[contact.geom1], body_of[contact.geom2]
+            if b2 == phantom and on_robot[b1]:
+                robot, sign = b1, 1.0
+            elif b1 == phantom and on_robot[b2]:
+                robot, sign = b2, -1.0
+            else:
+                continue
+            wrench = self._contact_force_world(i)
+            mujoco.mj_jac(m, d, self._jacp, None, contact.pos, robot)
             power += sign * float(wrench[:3] @ (self._jacp @ self._qvel_arm))
         return power
 
     def _contact_wrenches(self) -> tuple[Array, Array, int]:
         """Summed contact wrenches per robot link and on the phantom; robot contact count."""
-        m, d = self.model, self.data
+        d = self.data
         links = np.zeros((len(self.link_names), 6))
         phantom = np.zeros(6)
         if d.ncon == 0:
             return links, phantom, 0
-        contacts = d.contact
-        b1 = m.geom_bodyid[contacts.geom1]
-        b2 = m.geom_bodyid[contacts.geom2]
+        phantom_id, body_of, on_robot = self._phantom, self._geom_body, self._robot_body
+        link_row = self._link_row_of
         robot_contacts = 0
         for i in range(d.ncon):
-            on_robot = self._is_robot_body[b1[i]] or self._is_robot_body[b2[i]]
-            on_phantom = b1[i] == self._phantom or b2[i] == self._phantom
-            if not (on_robot or on_phantom):
+            contact = d.contact[i]
+            b1, b2 = body_of[contact.geom1], body_of[contact.geom2]
+            robot_contact = on_robot[b1] or on_robot[b2]
+            if not (robot_contact or phantom_id in (b1, b2)):
                 continue
-            robot_contacts += int(on_robot)
+            robot_contacts += int(robot_contact)
             wrench = self._contact_force_world(i)
-            point = contacts.pos[i]
-            for body, sign in ((b1[i], -1.0), (b2[i], 1.0)):
-                if body != self._phantom and self._link_row[body] < 0:
+            point = contact.pos
+            for body, sign in ((b1, -1.0), (b2, 1.0)):
+                if body != phantom_id and link_row[body] < 0:
                     continue
                 f, t = sign * wrench[:3], sign * wrench[3:]
                 mujoco.mju_cross(self._moment, point - d.xpos[body], f)  # 0.8 µs; np.cross 25 µs
                 w = np.concatenate((f, t + self._moment))
-                if body == self._phantom:
+                if body == phantom_id:
                     phantom += w
                 else:
-                    links[self._link_row[body]] += w
+                    links[link_row[body]] += w
         return links, phantom, robot_contacts
 
     def arm_energy(self) -> ArmEnergy:
