@@ -33,6 +33,7 @@ import math
 from collections.abc import Hashable, Sequence
 from dataclasses import dataclass
 from enum import Enum, IntEnum
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -97,9 +98,9 @@ class JointLimits:
                                f"velocity and effort, got {lo}, {hi}, {v}, {e}")
 
 
-@dataclass(frozen=True)
-class CycleDecision:
-    """What the robot does in the cycle just closed by ``FriLink.tick``.
+class CycleDecision(NamedTuple):
+    """What the robot does in the cycle just closed by ``FriLink.tick`` (a named tuple: built
+    every cycle, it costs a third less than a frozen dataclass).
 
     ``tau`` [N*m] is the torque to command (saturated; zeros while braking); the robot adds
     gravity compensation itself. ``braking``: the safe state, brakes closed, drives off.

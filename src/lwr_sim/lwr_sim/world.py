@@ -37,7 +37,6 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
 
@@ -91,9 +90,9 @@ class JointSample(NamedTuple):
     tau_msr: Array  # drive torque [N*m], as StepResult.tau_msr
 
 
-@dataclass(frozen=True)
-class StepResult:
-    """The plant at the end of one control cycle; arrays are read-only copies.
+class StepResult(NamedTuple):
+    """The plant at the end of one control cycle; arrays are read-only copies (a named tuple:
+    built every cycle the node observes, and every cycle offline).
 
     Frames: world = base frame ``lwr_base_link``. Link wrenches are the summed contact
     wrenches acting on each link (force [N], torque [N*m] about the link frame origin);

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -20,7 +18,7 @@ def quiet() -> StepResult:
 def touching(r: StepResult, phantom_n: float, arm_n: float = 0.0) -> StepResult:
     links = np.zeros_like(r.link_wrenches)
     links[0, 0] = arm_n
-    return dataclasses.replace(r, robot_contacts=1, phantom_wrench=np.array(
+    return r._replace(robot_contacts=1, phantom_wrench=np.array(
         [phantom_n, 0.0, 0.0, 0.0, 0.0, 0.0]), link_wrenches=links)
 
 

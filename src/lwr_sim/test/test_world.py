@@ -5,7 +5,6 @@ fall below); implicitfast, the default, is checked to a looser 1 % bound because
 first order. Bounds are stated next to each test.
 """
 
-import dataclasses
 from pathlib import Path
 
 import mujoco
@@ -249,9 +248,8 @@ def test_motion_into_phantom_is_measured() -> None:
 def test_same_commands_give_bit_identical_runs() -> None:
     runs = [_push_tool_forward(_world_with_phantom_ahead(), 300) for _ in range(2)]
     for a, b in zip(*runs, strict=True):
-        for field in dataclasses.fields(StepResult):
-            np.testing.assert_array_equal(getattr(a, field.name), getattr(b, field.name),
-                                          err_msg=field.name)
+        for name in StepResult._fields:
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
     assert any(r.robot_contacts for r in runs[0])
 
 
