@@ -252,6 +252,7 @@ def test_the_controller_as_the_remote_side_answers_its_krc_and_refuses_hostile_d
         for raw_bad, sock in ((good[:-4], krc.sock), (good[:6] + b"\x05\x20" + good[8:],
                                                         krc.sock),
                               (bytes(nan), krc.sock), (measurement(seq - 1, 0.0), krc.sock),
+                              (measurement(seq - 2, 0.0), krc.sock),
                               (measurement(seq, 3e9), krc.sock),
                               (measurement(seq + 1, 3e9), krc.sock), (good, foreign)):
             krc.send(raw_bad, sock)
@@ -264,8 +265,8 @@ def test_the_controller_as_the_remote_side_answers_its_krc_and_refuses_hostile_d
             foreign.recv(65536)
         counts = wait_for_counts(diagnostics, {
             "wrong_size": "1", "wrong_datagram_id": "1", "not_finite": "1",
-            "repeated_sequence": "1", "bad_timestamp": "2", "foreign_sender": "1",
-            "answered": str(seq - 1),
+            "repeated_sequence": "1", "old_sequence": "1", "bad_timestamp": "2",
+            "foreign_sender": "1", "answered": str(seq - 1),
             "accepted": str(seq)}, "saip_controller")
         assert counts["unanswered"] == "0"
 
@@ -275,7 +276,7 @@ def test_the_controller_as_the_remote_side_answers_its_krc_and_refuses_hostile_d
         assert node.running()
         log = node.output()
         for reason in ("wrong_size", "wrong_datagram_id", "not_finite", "repeated_sequence",
-                       "bad_timestamp", "foreign_sender"):
+                       "old_sequence", "bad_timestamp", "foreign_sender"):
             assert f"refused ({reason})" in log
         foreign.close()
         krc.sock.close()
