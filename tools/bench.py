@@ -20,7 +20,8 @@ Runs one after the other, each in its own processes and ROS domain:
 3. ``inprocess``: world + SAIP step in one process, no middleware;
 4. ``baseline``: the naive rclpy ping/pong loop (tools.bench_loops);
 5. ``offline``: the demo scenario through the offline runner (`saip_experiments.offline`, what the
-   experiments' sweeps use): simulated seconds per wall second;
+   experiments' sweeps use): simulated seconds per wall second, of the second of two runs (as
+   a sweep's scenarios run) and of the first (which also loads the compiled step);
 6. ``by_hand``: the README's "Running the nodes by hand", both nodes started at once from their
    parameter files, nothing else: when the link first enters COMMAND after the start, and how
    often it falls back to MONITOR (issue #12: within 2 s, then held). The system run above
@@ -436,11 +437,15 @@ def run_baseline(out: Path, duration_s: float) -> dict[str, object]:
 
 
 def run_offline_demo() -> dict[str, object]:
-    """The demo scenario offline, in this process: how much faster than real time."""
+    """The demo scenario offline, in this process, twice: how much faster than real time a
+    sweep's scenarios run (the second), and the first, which also loads the compiled step and
+    warms the caches."""
     scenario = load_scenario(ROOT / "config" / "demo.yaml")
-    run = run_offline(scenario, on_progress=lambda _: None)
+    first, run = (run_offline(scenario, on_progress=lambda _: None) for _ in range(2))
     return {"scenario": "config/demo.yaml", "simulated_s": scenario.duration,
-            "wall_s": run.wall_time_s, "real_time_factor": scenario.duration / run.wall_time_s}
+            "wall_s": run.wall_time_s, "real_time_factor": scenario.duration / run.wall_time_s,
+            "first_run_wall_s": first.wall_time_s,
+            "first_run_real_time_factor": scenario.duration / first.wall_time_s}
 
 
 def plot(out: Path) -> None:
