@@ -269,12 +269,12 @@ def _axes(prefix: str, values: np.ndarray, axes: str = _AXES) -> dict[str, np.nd
 
 def _record_world(tables: dict[str, _Table], rows: list[tuple[int, float, StepResult]]
                   ) -> None:
-    ks = np.array([k for k, _, _ in rows])
-    t = np.array([t for _, t, _ in rows])
-    results = [r for _, _, r in rows]
+    ks_, t_, results = zip(*rows, strict=True)
+    ks, t = np.array(ks_), np.array(t_)
+    by_field = dict(zip(StepResult._fields, zip(*results, strict=True), strict=True))
 
     def column(name: str) -> np.ndarray:
-        return np.array([getattr(r, name) for r in results], dtype=float)
+        return np.array(by_field[name], dtype=float)
 
     tables["/joint_states"].put_columns(ks, t, {
         "position": column("q"), "velocity": column("qd"), "effort": column("tau_msr")})
@@ -294,14 +294,14 @@ def _record_world(tables: dict[str, _Table], rows: list[tuple[int, float, StepRe
 
 def _record_controller(tables: dict[str, _Table],
                        rows: list[tuple[int, float, SaipOutput, np.ndarray]]) -> None:
-    ks = np.array([k for k, _, _, _ in rows])
-    t = np.array([t for _, t, _, _ in rows])
-    outs = [out for _, _, out, _ in rows]
+    ks_, t_, outs, targets = zip(*rows, strict=True)
+    ks, t = np.array(ks_), np.array(t_)
+    by_field = dict(zip(SaipOutput._fields, zip(*outs, strict=True), strict=True))
 
     def column(name: str) -> np.ndarray:
-        return np.array([getattr(out, name) for out in outs], dtype=float)
+        return np.array(by_field[name], dtype=float)
 
-    def pose(prefix: str, poses: list[np.ndarray]) -> dict[str, np.ndarray]:
+    def pose(prefix: str, poses: tuple[np.ndarray, ...]) -> dict[str, np.ndarray]:
         rows: list[tuple[float, ...]] = []
         last: np.ndarray | None = None
         for H in poses:  # the node's own conversion, once for a pose held over cycles
@@ -311,15 +311,15 @@ def _record_controller(tables: dict[str, _Table],
         table = np.array(rows)
         return {f"{prefix}.{name}": table[:, i] for i, name in enumerate(_POSE_FIELDS)}
 
-    tables["/torque_command"].put_columns(ks, t, {"effort": column("tau_applied")})
+    tau_applied = column("tau_applied")
+    tables["/torque_command"].put_columns(ks, t, {"effort": tau_applied})
     fields = ("e_max", "p_max", "energy_kinetic", "energy_potential",
               "energy_potential_initial", "energy_total", "stiffness_scale",
               "feedforward_scale", "damping_scale", "power_scale", "power_manipulator",
               "power_manipulator_desired", "power_gravity", "tank_energy", "tank_depleted",
-              "tau_desired", "tau_tank", "tau_applied", "tau_gravity", "torque_saturated")
+              "tau_desired", "tau_tank", "tau_gravity", "torque_saturated")
     tables["/saip_controller/state"].put_columns(ks, t, {
-        **{name: column(name) for name in fields},
+        **{name: column(name) for name in fields}, "tau_applied": tau_applied,
         "position_error": column("error_translational"),
         "orientation_error": column("error_rotational"), "compute_time": np.zeros(len(rows)),
-        **pose("tool_pose", [out.tool_pose for out in outs]),
-        **pose("target_pose", [H for _, _, _, H in rows])})
+        **pose("tool_pose", by_field["tool_pose"]), **pose("target_pose", targets)})
