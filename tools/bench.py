@@ -539,7 +539,8 @@ def main() -> None:
                         help="the README's by-hand start [s]; 0: not run")
     parser.add_argument("--link", nargs="+", choices=LINKS, default=["dds"],
                         help="the loop's link; several: one system run each, side by side "
-                        "(an FRI link always beside dds)")
+                        "(an FRI link always beside dds; the top level and loop.png are the "
+                        "first link's)")
     parser.add_argument("--node-param", action="append", default=[], metavar="NAME:=VALUE",
                         help="a parameter for both loop nodes (repeatable)")
     parser.add_argument("--sim-param", action="append", default=[], metavar="NAME:=VALUE",

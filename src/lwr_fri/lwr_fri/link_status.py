@@ -46,7 +46,8 @@ def datagram_status(name: str, endpoint: FriEndpoint, counts: Mapping[str, int]
     remote = endpoint.remote.counts
     values = {**remote, **counts, "answered": endpoint.answered,
               "superseded": endpoint.superseded, "faults": endpoint.faults}
-    refused = sum(v for k, v in remote.items() if k not in ("accepted", "sessions", "lost"))
+    refused = sum(v for k, v in remote.items()
+                  if k not in ("accepted", "sessions", "lost", "resynced"))
     status = DiagnosticStatus(
         name=name, level=DiagnosticStatus.WARN if refused else DiagnosticStatus.OK,
         message=f"{refused} refused" if refused else "ok", hardware_id="KRC")

@@ -12,11 +12,14 @@ What the packet does not carry is derived here:
   stamps are exact integers however long the run (float32 seconds lose the millisecond after
   ~2 h). A datagram that breaks the stream — a timestamp more than `RESYNC_S` away from that
   count (the KRC restarted, the simulator was reset), another sample time, or a step ahead of
-  more than `RESYNC_RUN` sequence numbers — starts a new session only once the next datagram
-  follows it (sequence + 1): alone it is refused (``unconfirmed_session``), so one stray or
-  forged datagram from the KRC's address cannot cut the stream it does not belong to.
+  more than `RESYNC_RUN` sequence numbers — is taken only once the next datagram follows it
+  (sequence + 1): alone it is refused (``unconfirmed_session``), so one stray or forged
+  datagram from the KRC's address cannot cut the stream it does not belong to; confirmed, it
+  counts as ``resynced`` instead, and the follower starts a new session (a jump in time or
+  sample time) or goes on across the gap (a long gap with a timestamp that agrees).
   `RESYNC_RUN` consecutive datagrams that look old but follow each other (the KRC's counter
-  restarted) start one too;
+  restarted) start one too. Float32 seconds resolve 1 s up to 2^23 s (97 days of KRC time);
+  beyond, the agreement within `RESYNC_S` no longer holds reliably (not handled);
 - the joint velocity [rad/s]: FRI 1.0 measures positions only, so q̇ is the backward
   difference of the last two accepted positions over the sample times between them. The
   first datagram of a session has no velocity (``qd`` None): the node does not publish it.
@@ -152,19 +155,25 @@ class RemoteSide:
         self._stale_seq, self._stale_run = None, 0
         if step is not None and not new_session:
             counted_ns = self._anchor_ns + (self._count + step) * period_ns
-            if (period_ns != self._period_ns or step > RESYNC_RUN
-                    or abs(counted_ns - timestamp_ns) > RESYNC_S * 1e9):
+            continues = (period_ns == self._period_ns
+                         and abs(counted_ns - timestamp_ns) <= RESYNC_S * 1e9)
+            confirmed = False
+            if not continues or step > RESYNC_RUN:
                 candidate = self._candidate
                 if not (candidate is not None and (seq - candidate[0]) & 0xFFFF == 1
                         and period_ns == candidate[1]):
                     self._candidate = (seq, period_ns)
                     return self._refuse("unconfirmed_session", f"sendSeqCount {seq} after "
                                         f"{self._last_seq}, timestamp {timestamp_ns * 1e-9} s: "
-                                        "a new session once the next datagram follows it")
-                new_session = True
-            else:
+                                        "taken once the next datagram follows it")
+                # the datagram before was the stream's, not a stray: no refusal after all
+                confirmed = True
+                self.counts["unconfirmed_session"] -= 1
+                self.counts["resynced"] += 1
+                new_session = not continues
+            if not new_session:  # a long gap's stamps and velocity go on across it
                 self._count += step
-                self.counts["lost"] += step - 1
+                self.counts["lost"] += step - 1 - confirmed  # the one before was received
         self._candidate = None
         return new_session, step
 

@@ -178,7 +178,8 @@ def test_a_timestamp_jump_starts_a_new_session_once_the_next_datagram_follows_it
     m = accepted(side, datagram(5, PERIOD))
     assert m.new_session and m.qd is None and m.stamp_ns == 1_000_000
     assert accepted(side, datagram(6, 2 * PERIOD)).stamp_ns == 2_000_000
-    assert side.counts["sessions"] == 2 and side.counts["unconfirmed_session"] == 1
+    assert side.counts["sessions"] == 2 and side.counts["resynced"] == 1
+    assert side.counts["unconfirmed_session"] == 0  # confirmed: not a refusal after all
 
 
 @pytest.mark.parametrize("forged", [
@@ -199,16 +200,20 @@ def test_one_datagram_that_breaks_the_stream_does_not_cut_it(forged: bytes) -> N
     assert side.counts["sessions"] == 1 and side.counts["lost"] == 0
 
 
-def test_a_long_gap_starts_a_new_session_once_confirmed() -> None:
-    """More than RESYNC_RUN datagrams lost: the next two start a new session (no velocity
-    across a gap that long)."""
+def test_a_long_gap_goes_on_once_confirmed() -> None:
+    """More than RESYNC_RUN datagrams lost, the timestamps agreeing with the count: the first
+    after the gap waits for the next, which continues the session across the gap (exact
+    stamps, the velocity over the gap)."""
     side = RemoteSide("127.0.0.1")
     for k in range(3):
-        accepted(side, datagram(1 + k, k * PERIOD))
-    far = 3 + RESYNC_RUN + 1
-    refused(side, datagram(far, (far - 1) * PERIOD), "unconfirmed_session")
-    m = accepted(side, datagram(far + 1, far * PERIOD))
-    assert m.new_session and m.qd is None and m.stamp_ns == far * 1_000_000
+        accepted(side, datagram(1 + k, k * PERIOD, q_at(k)))
+    far = 3 + RESYNC_RUN + 1  # seq 4 .. far - 1 lost
+    refused(side, datagram(far, (far - 1) * PERIOD, q_at(far - 1)), "unconfirmed_session")
+    m = accepted(side, datagram(far + 1, far * PERIOD, q_at(far)))
+    assert not m.new_session and m.stamp_ns == far * 1_000_000
+    np.testing.assert_allclose(m.qd, (q_at(far) - q_at(2)) / ((far - 2) * PERIOD), rtol=1e-12)
+    assert side.counts["lost"] == far - 4 and side.counts["sessions"] == 1
+    assert side.counts["resynced"] == 1 and side.counts["unconfirmed_session"] == 0
 
 
 @pytest.mark.parametrize("timestamp", [-0.001, 3e9, 1e38])
