@@ -40,7 +40,9 @@ from saip_common.schema import ParameterError
 
 Array = NDArray[np.float64]
 RESYNC_S = 1.0  # [s] timestamp vs counted stamp beyond which a new session starts
-RESYNC_RUN = 10  # consecutive old-looking but successive datagrams that restart the session
+# consecutive old-looking but successive datagrams that restart the session; also the longest
+# step ahead taken without the next datagram's confirmation
+RESYNC_RUN = 10
 # [s] timestamps at or above are refused: stamps are int32 seconds (2^31 s), and a session's
 # counted stamp may run RESYNC_S ahead of its timestamp
 MAX_TIMESTAMP_S = 2.0**30
