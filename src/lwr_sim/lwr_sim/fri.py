@@ -438,7 +438,7 @@ class FriLink:
         """KRC axis monitoring: speed above the limit, or moving further out of the range.
 
         On Python floats: seven comparisons in a loop cost a fifth of the numpy calls on
-        7-vectors they replaced (10 µs a cycle, `FriLink.tick`'s largest share)."""
+        7-vectors they replaced (3 against 7-8 µs, `timeit`)."""
         if not self._p.limit_monitoring or qd is None:
             return None
         speeds = np.asarray(qd, dtype=float).tolist()

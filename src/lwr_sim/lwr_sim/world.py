@@ -313,15 +313,13 @@ class World:
                           for n in self._robot_body_names}
         self._link_ids = np.array([self._body_ids[n] for n in self.link_names])
         self._robot_bodies = np.array(sorted(self._body_ids.values()))
-        self._is_robot_body = np.zeros(m.nbody, dtype=bool)
-        self._is_robot_body[self._robot_bodies] = True
-        self._link_row = np.full(m.nbody, -1)
-        self._link_row[self._link_ids] = np.arange(len(self._link_ids))
-        # Per contact, as Python ints and bools: a scene has a few contacts at most, and numpy
-        # calls over the contact arrays cost more than a loop over them (µs each)
+        # By body and geom id, as Python lists: the contact loops read them per contact (a
+        # scene has a few contacts at most), where numpy calls cost more than the loop (µs each)
+        robot_bodies = set(self._robot_bodies.tolist())
+        self._is_robot_body = [b in robot_bodies for b in range(m.nbody)]
+        link_rows = {int(b): row for row, b in enumerate(self._link_ids)}
+        self._link_row = [link_rows.get(b, -1) for b in range(m.nbody)]
         self._geom_body = [int(b) for b in m.geom_bodyid]
-        self._robot_body = [bool(r) for r in self._is_robot_body]
-        self._link_row_of = [int(r) for r in self._link_row]
         self._tool_site = mujoco.mj_name2id(m, obj.mjOBJ_SITE, TOOL_SITE)
         self._phantom = mujoco.mj_name2id(m, obj.mjOBJ_BODY, PHANTOM_BODY)
         if self._phantom >= 0:
@@ -509,7 +507,7 @@ class World:
         if self._phantom < 0 or d.ncon == 0:
             return 0.0
         power = 0.0
-        phantom, body_of, on_robot = self._phantom, self._geom_body, self._robot_body
+        phantom, body_of, on_robot = self._phantom, self._geom_body, self._is_robot_body
         for i in range(d.ncon):
             contact = d.contact[i]
             b1, b2 = body_of[contact.geom1], body_of[contact.geom2]
@@ -531,8 +529,8 @@ class World:
         phantom = np.zeros(6)
         if d.ncon == 0:
             return links, phantom, 0
-        phantom_id, body_of, on_robot = self._phantom, self._geom_body, self._robot_body
-        link_row = self._link_row_of
+        phantom_id, body_of, on_robot = self._phantom, self._geom_body, self._is_robot_body
+        link_row = self._link_row
         robot_contacts = 0
         for i in range(d.ncon):
             contact = d.contact[i]

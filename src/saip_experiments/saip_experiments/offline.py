@@ -302,13 +302,13 @@ def _record_controller(tables: dict[str, _Table],
         return np.array(by_field[name], dtype=float)
 
     def pose(prefix: str, poses: tuple[np.ndarray, ...]) -> dict[str, np.ndarray]:
-        rows: list[tuple[float, ...]] = []
+        per_cycle: list[tuple[float, ...]] = []
         last: np.ndarray | None = None
         for H in poses:  # the node's own conversion, once for a pose held over cycles
             if H is not last:
                 last, values = H, pose_values(H)
-            rows.append(values)
-        table = np.array(rows)
+            per_cycle.append(values)
+        table = np.array(per_cycle)
         return {f"{prefix}.{name}": table[:, i] for i, name in enumerate(_POSE_FIELDS)}
 
     tau_applied = column("tau_applied")
