@@ -108,12 +108,14 @@ def robot(tmp_path_factory: pytest.TempPathFactory) -> Iterator[FakeRobot]:
 
 
 def test_diagnostics_come_every_diagnostics_period(robot: FakeRobot) -> None:
-    """Started with diagnostics_period:=0.2: about five reports a second, where the default
-    period gives one (its range is checked at start-up: test_node_executables)."""
+    """Started with diagnostics_period:=0.2: reports 0.2 s apart on the controller's clock,
+    where the default period gives 1 s (its range is checked at start-up:
+    test_node_executables). The gaps, not a count in a window of the test's time: a loaded
+    machine can delay a report, never bring one forward."""
     start = len(robot.diagnostics)
-    time.sleep(2.0)
-    reports = len(robot.diagnostics) - start
-    assert 5 <= reports <= 11, reports
+    wait_until(lambda: len(robot.diagnostics) >= start + 6, "six fresh reports", 30.0)
+    gaps = np.diff([header_ns(m) for m in robot.diagnostics.snapshot()[start:]]) * 1e-9
+    assert gaps.min() >= 0.19 and np.median(gaps) < 0.5, gaps
 
 
 def test_malformed_joint_states_are_refused_counted_and_never_answered(
