@@ -533,7 +533,7 @@ def main() -> None:
     parser.add_argument("--remote-cpu", type=int, default=None,
                         help="lwr_fri's CPU (link fri_udp; default: the controller's)")
     parser.add_argument("--recorder-cpu", type=int, default=-1 if RECORDER_CPU is None
-                        else RECORDER_CPU, help="-1: any")
+                        else RECORDER_CPU, help="-1: any (default: the simulator's default CPU)")
     parser.add_argument("--floor-duration", type=float, default=20.0)
     parser.add_argument("--by-hand-duration", type=float, default=15.0,
                         help="the README's by-hand start [s]; 0: not run")

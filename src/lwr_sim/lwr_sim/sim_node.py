@@ -224,7 +224,7 @@ class LwrSimNode(Node):
         while True:
             msg = self._take(until - time.monotonic())
             if msg is not None:
-                if self._on_command(msg):
+                if self._on_command(msg, self._link_time()):
                     break
             elif time.monotonic() >= until or self._stop.is_set() or not self.context.ok():
                 break
@@ -247,7 +247,7 @@ class LwrSimNode(Node):
             msg = self._take(0.0)
             if msg is None:
                 break
-            self._on_command(msg)
+            self._on_command(msg, self._link_time())
 
     def _close_cycle(self) -> CycleDecision:
         """Close the cycle and step the physics with the torque the link decides (`SimCycle`)."""
@@ -390,14 +390,19 @@ class LwrSimNode(Node):
         d.x, d.y, d.z = (float(v) for v in r.phantom_displacement)
         self._pub_contact.publish(contact)
 
-    def _on_command(self, raw: bytes) -> bool:
-        """Hand one command to the link; True if it answers the pending state in time."""
+    def _on_command(self, raw: bytes, received: float) -> bool:
+        """Hand one command, taken at ``received`` [s, the link's clock], to the link; True if
+        it answers the pending state in time.
+
+        The latency ends where the command was taken, before its decoding: where a KRC stamps
+        a datagram's reception, and where the floor's round trip ends (`tools.bench_loops`).
+        """
         stamp, tau, reason = self._decode(raw)
         with self._lock:
             if reason is not None:  # counted as rejected by the link, like a non-finite one
                 verdict = self._sim.link.on_command(None, self._nan_command, 0.0)
             else:
-                verdict = self._sim.link.on_command(stamp, tau, self._link_time())
+                verdict = self._sim.link.on_command(stamp, tau, received)
             latency = self._sim.link.last_latency
         if (verdict in (CommandVerdict.ACCEPTED, CommandVerdict.LATE) and not self.lockstep
                 and self._record_base is not None):

@@ -33,9 +33,12 @@ RT_PRIORITY = 50  # SCHED_FIFO priority of the real-time nodes (below the kernel
 RECORDER_RT_PRIORITY = 40
 # Where the real-time runs put the processes (docs/performance.md: one CPU for both loop ends
 # would spare a cross-CPU wake-up per message, but their work per cycle does not fit one CPU
-# yet): the simulator on CPU 0, the controller on CPU 1, the recorder wherever it fits.
+# yet): the simulator on CPU 0, the controller on CPU 1, the recorder beside the simulator,
+# below it (each message it is sent wakes it; there the wake never interrupts the controller,
+# and the simulator's own publishes wake it on their CPU: "The recorder's share of the
+# latency").
 SIM_CPU, CONTROLLER_CPU = 0, 1
-RECORDER_CPU = None
+RECORDER_CPU: int | None = SIM_CPU
 STOP_TIMEOUT_S = 10.0
 T = TypeVar("T")
 
