@@ -61,15 +61,13 @@ from lwr_sim.fri import FriLink, Mode
 from lwr_sim.loop_record import LoopRecord
 from lwr_sim.sim_parameters import SimParameters
 from lwr_sim.world import read_joint_limits
+from saip_bringup.demo_set import CONTROLLER_CPU, SIM_CPU
 from saip_common.cdr import header_stamp_ns
 from saip_experiments.bags import Bag
 from saip_experiments.offline import run_offline
 from saip_experiments.processes import (
-    CONTROLLER_CPU,
-    RECORDER_CPU,
     RECORDER_RT_PRIORITY,
     RT_PRIORITY,
-    SIM_CPU,
     ProcessGroup,
     RosProcess,
     clean_stale_shared_memory,
@@ -532,8 +530,8 @@ def main() -> None:
                         metavar=("SIM", "CONTROLLER"), help="CPU of each loop end (-1: any)")
     parser.add_argument("--remote-cpu", type=int, default=None,
                         help="lwr_fri's CPU (link fri_udp; default: the controller's)")
-    parser.add_argument("--recorder-cpu", type=int, default=-1 if RECORDER_CPU is None
-                        else RECORDER_CPU, help="-1: any (default: the simulator's default CPU)")
+    parser.add_argument("--recorder-cpu", type=int, default=None,
+                        help="-1: any (default: the simulator's, from --loop-cpus)")
     parser.add_argument("--floor-duration", type=float, default=20.0)
     parser.add_argument("--by-hand-duration", type=float, default=15.0,
                         help="the README's by-hand start [s]; 0: not run")
@@ -558,11 +556,12 @@ def main() -> None:
     if not args.no_rt and not rt:
         print("bench: SCHED_FIFO not permitted here; default scheduling")
     clean_stale_shared_memory()
+    recorder_cpu = args.loop_cpus[0] if args.recorder_cpu is None else args.recorder_cpu
     # an FRI loop's figures are read beside the DDS loop's: dds runs first unless named
     links = list(dict.fromkeys(args.link if "dds" in args.link else ["dds", *args.link]))
     runs = {link: run_system(out if i == 0 else out / link, args.duration, rt,
                              args.record_all, tuple(args.loop_cpus),
-                             None if args.recorder_cpu < 0 else args.recorder_cpu,
+                             None if recorder_cpu < 0 else recorder_cpu,
                              args.node_param, args.sim_param, args.controller_param,
                              link, args.remote_cpu)
             for i, link in enumerate(links)}

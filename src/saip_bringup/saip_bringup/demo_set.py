@@ -24,8 +24,8 @@ from ament_index_python.packages import get_package_share_directory
 if TYPE_CHECKING:
     from collections.abc import Mapping
 
-#: The CPUs of the loop ends in real time, as ``make bench`` measured best
-#: (saip_experiments.processes).
+#: The CPUs of the loop ends in real time, as ``make bench`` measured best (the runner, the
+#: bench and the launch files; saip_experiments.processes has the recorder's).
 SIM_CPU, CONTROLLER_CPU = 0, 1
 #: The loop's links, as ``make demo LINK=...`` names them: ROS topics; the simulator playing the
 #: KRC of FRI 1.0 over UDP to ``lwr_fri``; the same datagrams answered by the controller itself

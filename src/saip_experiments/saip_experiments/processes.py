@@ -31,14 +31,11 @@ RT_PRIORITY = 50  # SCHED_FIFO priority of the real-time nodes (below the kernel
 # The recorder's: below the loop ends, above everything under normal scheduling, so that it
 # is never starved for long beside two SCHED_FIFO processes.
 RECORDER_RT_PRIORITY = 40
-# Where the real-time runs put the processes (docs/performance.md: one CPU for both loop ends
-# would spare a cross-CPU wake-up per message, but their work per cycle does not fit one CPU
-# yet): the simulator on CPU 0, the controller on CPU 1, the recorder beside the simulator,
-# below it (each message it is sent wakes it; there the wake never interrupts the controller,
-# and the simulator's own publishes wake it on their CPU: "The recorder's share of the
-# latency").
-SIM_CPU, CONTROLLER_CPU = 0, 1
-RECORDER_CPU: int | None = SIM_CPU
+# Where the real-time runs put the processes: the loop ends as `saip_bringup.demo_set` has it
+# (docs/performance.md: both on one CPU would spare a cross-CPU wake-up per message, but their
+# hand-offs on one CPU cost more here), and the recorder on the simulator's CPU, below it:
+# each message it is sent wakes it, and there the wake never interrupts the controller, and
+# the simulator's own publishes wake it on their CPU ("The recorder's share of the latency").
 STOP_TIMEOUT_S = 10.0
 T = TypeVar("T")
 

@@ -52,14 +52,11 @@ from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from lwr_description import JOINT_NAMES
-from saip_bringup.demo_set import LINKS
+from saip_bringup.demo_set import CONTROLLER_CPU, LINKS, SIM_CPU
 from saip_common.stamps import NS_PER_S, header_ns
 from saip_experiments.bags import Bag
 from saip_experiments.processes import (
-    CONTROLLER_CPU,
-    RECORDER_CPU,
     RECORDER_RT_PRIORITY,
-    SIM_CPU,
     ProcessGroup,
     RosProcess,
     WaitTimeoutError,
@@ -244,14 +241,15 @@ def _run_once(scenario: Scenario, out_dir: Path, clock_mode: str,
         raise FileExistsError(f"{bag} exists: remove it or choose another output")
     loop_record = out_dir / "loop_record.json" if clock_mode == "realtime" else None
     args = loop_args(scenario, clock_mode, loop_record, link)
-    # Real time: the recorder under SCHED_FIFO just below the loop ends, on the other CPU,
+    # Real time: the recorder under SCHED_FIFO just below the loop ends, on the simulator's CPU,
     # where permitted (as `make bench`); the loop ends place themselves (node parameters).
     rt = clock_mode == "realtime" and rt_permitted()
     started = time.monotonic()
     with ProcessGroup(logs) as procs, SystemClient(use_sim_time=True) as client:
         direct = link == "fri_udp_direct"
         bag_clock = [] if wall_time_bag else ["--use-sim-time"]
-        record = [*rt_prefix(RECORDER_CPU, rt, RECORDER_RT_PRIORITY),
+        record = [*rt_prefix(scenario.sim.get("cpu_affinity", SIM_CPU), rt,
+                             RECORDER_RT_PRIORITY),
                   installed_executable("saip_tools", "record"), "-o", str(bag), *bag_clock,
                   *scenario.record]
         # Real time: the recorder and this client's readers exist before the loop does, as in
