@@ -94,15 +94,18 @@ def test_relative_files_are_relative_to_the_scenario_wherever_it_is_run_from(
     scenario = tmp_path / "scenarios" / "mine.yaml"
     scenario.parent.mkdir()
     scenario.write_text("duration: 1.0\nsim: {scene_file: ../scene.yaml}\n"
-                        f"controller: {{urdf_file: {tmp_path / 'arm.urdf'}}}\n")
+                        f"controller: {{robot_description_file: {tmp_path / 'arm.urdf'}}}\n")
+    (tmp_path / "scene.yaml").write_text((ROOT / "config" / "scene.yaml").read_text())
+    (tmp_path / "arm.urdf").touch()  # `load_scenario` checks that the files are there
     monkeypatch.chdir(tmp_path / "scenarios")
     for path in (scenario, Path("mine.yaml")):
         nodes = demo_set(path)
         assert Path(nodes.sim["scene_file"]).resolve() == tmp_path / "scene.yaml"
-        assert nodes.controller["urdf_file"] == str(tmp_path / "arm.urdf")  # absolute: kept
+        urdf = nodes.controller["robot_description_file"]
+        assert urdf == str(tmp_path / "arm.urdf")  # absolute: kept
         loaded = load_scenario(path)
-        assert (loaded.sim["scene_file"], loaded.controller["urdf_file"]) == (
-            nodes.sim["scene_file"], nodes.controller["urdf_file"])
+        assert (loaded.sim["scene_file"], loaded.controller["robot_description_file"]) == (
+            nodes.sim["scene_file"], urdf)
 
 
 @pytest.mark.parametrize("link", LINKS)

@@ -4,6 +4,7 @@ timeline (one clock per run)."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import struct
 from pathlib import Path
@@ -20,6 +21,7 @@ from saip_experiments.bags import Bag
 from saip_experiments.demo import report
 from saip_experiments.runner import RunResult, run_scenario
 from saip_experiments.scenario import ScenarioError, load_scenario, scenario_from_dict
+from saip_experiments.system import HarnessCallError
 from saip_msgs.msg import SaipState
 from support.rosproc import REPO_ROOT, isolate_this_process
 
@@ -46,6 +48,16 @@ SHORT = {
         ({"references": [{"kind": "joint_sine", "center": [0], "amplitude": [1, 2],
                           "start": 0, "stop": 1, "frequency": 1}]}, "references[0].amplitude"),
         ({"colour": "red"}, "<top>"),
+        # the nodes' own schemas, at load time: a typo, a bad value, a missing file
+        ({"controller": {"e_mx": 1.0}}, "controller.e_mx"),
+        ({"controller": {"e_max": -1.0}}, "controller.e_max"),
+        ({"controller": {"thread_priority": 100}}, "controller.thread_priority"),
+        ({"controller": {"robot_description_file": "/no/such.urdf"}},
+         "controller.robot_description_file"),
+        ({"sim": {"physics_substeps": 0}}, "sim.physics_substeps"),
+        ({"sim": {"scene_file": "/no/such/scene.yaml"}}, "sim.scene_file"),
+        ({"events": [{"t": 1.0, "set": {"p_max": 0.0}}]}, "events[0].set.p_max"),
+        ({"events": [{"t": 1.0, "set": {"link": "dds"}}]}, "events[0].set.link"),
     ],
 )
 def test_bad_scenarios_name_the_field(change: dict[str, object], where: str) -> None:
@@ -62,12 +74,34 @@ def test_shipped_scenarios_load() -> None:
         assert load_scenario(path).duration > 0
 
 
+def test_a_scenario_files_relative_scene_is_checked_beside_it(tmp_path: Path) -> None:
+    path = tmp_path / "s.yaml"
+    path.write_text("duration: 1.0\nsim: {scene_file: scene.yaml}\n")
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    assert info.value.where == "sim.scene_file" and str(tmp_path / "scene.yaml") in str(info.value)
+    (tmp_path / "scene.yaml").write_text((REPO_ROOT / "config" / "scene.yaml").read_text())
+    assert load_scenario(path).sim["scene_file"] == str(tmp_path / "scene.yaml")
+
+
+def test_a_simulator_that_exits_at_start_fails_the_run_with_its_reason(tmp_path: Path) -> None:
+    """A value only the node refuses (the scenario's check bypassed): the run ends as soon as
+    the simulator has exited, with its output, not after the service wait."""
+    isolate_this_process()
+    scenario = dataclasses.replace(scenario_from_dict(SHORT), sim={"physics_substeps": 0})
+    with pytest.raises(HarnessCallError) as info:
+        run_scenario(scenario, tmp_path / "run", "lockstep", on_progress=lambda _: None)
+    assert "lwr_sim exited (2) before offering /lwr_sim/step" in str(info.value)
+    assert "physics_substeps" in str(info.value)
+
+
 def test_parameters_become_ros_args() -> None:
     s = scenario_from_dict({**SHORT, "controller": {"e_max": 2.0, "tank_mode": "hard",
-                                                    "tank_energy_initial": [1.0, 2.5]}})
+                                                    "tank_energy_initial": [1.0, 2.5] * 3
+                                                    + [0.5]}})
     assert s.ros_args("saip_controller") == [
         "--ros-args", "-p", "e_max:=2.0", "-p", "tank_mode:=hard",
-        "-p", "tank_energy_initial:=[1.0, 2.5]"]
+        "-p", "tank_energy_initial:=[1.0, 2.5, 1.0, 2.5, 1.0, 2.5, 0.5]"]
 
 
 @pytest.fixture(scope="module")

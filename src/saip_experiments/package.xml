@@ -20,6 +20,7 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>lwr_description</exec_depend>
+  <exec_depend>lwr_fri</exec_depend>
   <exec_depend>lwr_sim</exec_depend>
   <exec_depend>saip_bringup</exec_depend>
   <exec_depend>saip_common</exec_depend>

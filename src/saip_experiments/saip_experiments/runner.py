@@ -264,19 +264,23 @@ def _run_once(scenario: Scenario, out_dir: Path, clock_mode: str,
         recorder = recorder or procs.start("recorder", record)
         for topic in scenario.record:
             if topic != "/diagnostics":
-                client.wait_for_subscription(topic, recorder_node(recorder), 60.0)
+                client.wait_for_subscription(topic, recorder_node(recorder), 60.0, recorder)
         # The controller must be listening before the first cycle is stepped: a state it
         # misses, or answers after lockstep_timeout, would make the run depend on start-up.
         if not direct:  # (a direct controller listened before the simulator started)
-            client.wait_for_subscription("/joint_states", "saip_controller", 60.0)
+            client.wait_for_subscription("/joint_states", "saip_controller", 60.0,
+                                         _named(loop, "saip_controller"))
         if clock_mode == "lockstep":  # every cycle, to stop at exact ones: the newest only
             clock: Collector | Newest = client.newest(JointState, "/joint_states")
             states: Newest | None = client.newest(SaipState, f"{CONTROLLER}/state")
         else:  # no reader of the 1 kHz topics beside the recorder: each one costs the loop
             clock, states = status, None
         driver = _Driver(client, control, clock, states, tool, clock_mode == "lockstep")
-        in_command = lambda: any(s.mode == LinkStatus.MODE_COMMAND  # noqa: E731
-                                 for s in status.snapshot())
+
+        def in_command() -> bool:
+            _check_alive(loop)
+            return any(s.mode == LinkStatus.MODE_COMMAND for s in status.snapshot())
+
         if driver.lockstep:  # step into command mode, from an answered state 1
             driver.step_one()
             _check_first_answer(states)
@@ -302,15 +306,24 @@ def _run_once(scenario: Scenario, out_dir: Path, clock_mode: str,
                      link)
 
 
+def _named(loop: list[RosProcess], name: str) -> RosProcess:
+    return next(proc for proc in loop if proc.name == name)
+
+
+def _check_alive(loop: list[RosProcess]) -> None:
+    """RuntimeError with its output if a loop process has exited."""
+    for proc in loop:
+        if not proc.running():
+            raise RuntimeError(f"{proc.name} died during the run:\n{proc.output()}")
+
+
 def _end_loop(loop: list[RosProcess], lockstep: bool) -> None:
     """Check that every loop process lived through the run; in real time, stop the simulator
     first: its loop record (the run's loop figures) then ends with the run, not with the
     cycles it would count as missed while the controller, stopped before it, shuts down."""
-    for proc in loop:
-        if not proc.running():
-            raise RuntimeError(f"{proc.name} died during the run:\n{proc.output()}")
+    _check_alive(loop)
     if not lockstep:
-        sim = next(proc for proc in loop if proc.name == "lwr_sim")
+        sim = _named(loop, "lwr_sim")
         if sim.stop() != 0:  # then its loop record may be missing or cut short
             raise RuntimeError(f"lwr_sim did not stop cleanly:\n{sim.output()}")
 
@@ -349,11 +362,11 @@ def _start_loop(procs: ProcessGroup, client: SystemClient, clock_mode: str,
         start_listening("saip_controller", controller_args)
     elif remote_args is not None:
         start_listening("lwr_fri", remote_args)
-    loop.append(procs.start("lwr_sim", [installed_executable("lwr_sim"),
-                                        *sim_args]))
+    sim = procs.start("lwr_sim", [installed_executable("lwr_sim"), *sim_args])
+    loop.append(sim)
     control = _SimControl(client)
     if clock_mode == "lockstep":  # paused by itself at state 0 (node_args)
-        control.connect()
+        control.connect(sim)
     if not direct:
         loop.append(procs.start("saip_controller", [installed_executable("saip_controller"),
                                                     *controller_args]))
@@ -414,11 +427,12 @@ class _SimControl:
         self._client.sim("pause", paused)
         self.paused = paused
 
-    def connect(self) -> None:
+    def connect(self, sim: RosProcess) -> None:
         """Make sure the services answer before the run depends on them: the step client
         created now (long before the first step), and ~/pause called until its response
-        arrives (idempotent: the simulator already paused itself at state 0)."""
-        self._client.prepare(Trigger, "/lwr_sim/step")
+        arrives (idempotent: the simulator already paused itself at state 0). If the
+        simulator exits first (a scene it cannot build), its output says why."""
+        self._client.prepare(Trigger, "/lwr_sim/step", process=sim)
         for attempt in range(CONNECT_ATTEMPTS):
             try:
                 self._client.call(SetBool, "/lwr_sim/pause", SetBool.Request(data=True),

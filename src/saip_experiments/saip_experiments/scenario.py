@@ -1,7 +1,8 @@
 """Scenario files: what a run sets up and what happens when, in simulated time.
 
 A scenario (YAML, ``config/demo.yaml``, ``config/experiments/*.yaml``) names the simulator's
-and the controller's parameters (the nodes' own schemas validate them), a duration, and
+and the controller's parameters (checked when it is loaded against the schemas the nodes bind,
+`NODE_SCHEMAS`), a duration, and
 timed events: pose setpoints, joint references, parameter changes, pushes, phantom moves,
 and periodic references (each sent as one trajectory at its start). The DDS runner
 (`saip_experiments.runner`) and the offline runner drive the same file, so one scenario is one
@@ -22,11 +23,31 @@ from typing import Any
 
 import yaml
 
+from lwr_fri.parameters import ENDPOINT_SCHEMA
+from lwr_sim.scene import SceneError, load_scene
+from lwr_sim.sim_parameters import SCHEMA as SIM_SCHEMA
 from saip_bringup.demo_set import RECORDED_TOPICS as DEFAULT_TOPICS
 from saip_bringup.demo_set import resolve_files
+from saip_common.realtime import SCHEMA as REALTIME_SCHEMA
+from saip_common.schema import ParameterError, Schema
 from saip_common.values import BadValueError, finite_number, number_items
+from saip_controller.core import SCHEMA as CONTROLLER_SCHEMA
+from saip_controller.diagnostics import REPORT_SCHEMA
+from saip_controller.link import LINK_SCHEMA
 
 EVENT_KINDS = ("pose", "joints", "set", "push", "phantom")
+# The parameter sets each node binds (lwr_sim.sim_node; saip_controller.controller_node, its
+# FRI endpoint with link fri_udp; both nodes' real-time settings, saip_common.hot_loop), by the
+# scenario section that sets them, and what rclpy declares itself. A node ignores a name it
+# does not declare and exits on a bad value; a scenario is checked against the same schemas
+# when it is loaded, so that a typo or a bad value is refused then, by its field, and not
+# found minutes into a run (or never).
+NODE_SCHEMAS: dict[str, tuple[Schema[Any], ...]] = {
+    "sim": (SIM_SCHEMA, REALTIME_SCHEMA),
+    "controller": (CONTROLLER_SCHEMA, LINK_SCHEMA, ENDPOINT_SCHEMA, REPORT_SCHEMA,
+                   REALTIME_SCHEMA),
+}
+RCLPY_PARAMETERS = ("use_sim_time",)
 REFERENCE_KINDS = ("joint_sine",)
 
 
@@ -145,6 +166,8 @@ def _event(source: str, i: int, raw: object) -> Event:
     if kind == "push":
         _vector(source, f"{where}.push.force", data.get("force"), 3)
         _number(source, f"{where}.push.duration", data.get("duration"), positive=True)
+    if kind == "set":  # a change through the parameter service, as `ros2 param set` makes it
+        _parameter_change(source, f"{where}.set", data)
     return Event(_number(source, f"{where}.t", raw["t"]), kind, dict(data),
                  str(raw.get("label", "")))
 
@@ -164,16 +187,70 @@ def _reference(source: str, i: int, raw: object) -> Reference:
     )
 
 
+def _node_parameters(source: str, section: str, values: Mapping[str, Any]) -> None:
+    """Each parameter of a section is one its node declares, and valid in its set (per
+    parameter, then the set's own rule, on the defaults of the rest)."""
+    schemas = NODE_SCHEMAS[section]
+    by_schema: dict[int, dict[str, Any]] = {}
+    for name, value in values.items():
+        owner = next((i for i, schema in enumerate(schemas)
+                      if any(spec.name == name for spec in schema.specs)), None)
+        if owner is None:
+            if name in RCLPY_PARAMETERS:
+                continue
+            raise ScenarioError(source, f"{section}.{name}",
+                                f"not a parameter of the {section} node")
+        by_schema.setdefault(owner, {})[name] = value
+    for owner, subset in by_schema.items():
+        try:
+            schemas[owner].from_mapping(subset)
+        except ParameterError as problem:
+            raise ScenarioError(source, f"{section}.{problem.name}", problem.reason) from None
+
+
+def _parameter_change(source: str, where: str, changes: Mapping[str, Any]) -> None:
+    """A ``set`` event: parameters of the controller's SAIP set that may change at run time."""
+    for name in changes:
+        if not any(spec.name == name for spec in CONTROLLER_SCHEMA.specs):
+            raise ScenarioError(source, f"{where}.{name}",
+                                "not a run-time parameter of the controller")
+    try:
+        CONTROLLER_SCHEMA.with_changes(CONTROLLER_SCHEMA.params_cls(), changes)
+    except ParameterError as problem:
+        raise ScenarioError(source, f"{where}.{problem.name}", problem.reason) from None
+
+
+def _input_files(source: str, scenario: Scenario) -> None:
+    """The files the nodes read at start-up exist, and the scene is a valid one."""
+    scene = scenario.sim.get("scene_file")
+    if scene:
+        try:
+            load_scene(scene)
+        except SceneError as problem:
+            raise ScenarioError(source, "sim.scene_file", str(problem)) from None
+    urdf = scenario.controller.get("robot_description_file")
+    if urdf and not Path(urdf).is_file():
+        raise ScenarioError(source, "controller.robot_description_file", f"{urdf}: no such file")
+
+
 def scenario_from_dict(raw: Mapping[str, Any], source: str = "<dict>") -> Scenario:
-    """Validate a scenario mapping (the YAML layout) into a `Scenario`."""
+    """Validate a scenario mapping (the YAML layout) into a `Scenario`; its file parameters
+    name files as the nodes will open them (relative: to the working directory)."""
+    scenario = _scenario(raw, source)
+    _input_files(source, scenario)
+    return scenario
+
+
+def _scenario(raw: Mapping[str, Any], source: str) -> Scenario:
     allowed = {"name", "description", "duration", "sim", "controller", "events", "references",
                "record", "render_at"}
     if not isinstance(raw, Mapping) or set(raw) - allowed:
         extra = sorted(set(raw) - allowed) if isinstance(raw, Mapping) else raw
         raise ScenarioError(source, "<top>", f"unknown keys {extra}; allowed: {sorted(allowed)}")
     for key in ("sim", "controller"):
-        if not isinstance(raw.get(key, {}), Mapping):
+        if not isinstance(raw.get(key) or {}, Mapping):
             raise ScenarioError(source, key, "must be a mapping of parameter: value")
+        _node_parameters(source, key, raw.get(key) or {})
     events = tuple(sorted((_event(source, i, e) for i, e in enumerate(raw.get("events") or [])),
                           key=lambda e: e.t))
     references = tuple(_reference(source, i, r) for i, r in enumerate(raw.get("references")
@@ -198,6 +275,8 @@ def load_scenario(path: str | Path) -> Scenario:
         raw = yaml.safe_load(path.read_text(encoding="utf-8"))
     except (OSError, yaml.YAMLError) as exc:
         raise ScenarioError(str(path), "<file>", f"cannot be read as YAML: {exc}") from exc
-    scenario = scenario_from_dict(raw or {}, str(path))
-    return dataclasses.replace(scenario, sim=resolve_files(scenario.sim, path),
-                               controller=resolve_files(scenario.controller, path))
+    scenario = _scenario(raw or {}, str(path))
+    scenario = dataclasses.replace(scenario, sim=resolve_files(scenario.sim, path),
+                                   controller=resolve_files(scenario.controller, path))
+    _input_files(str(path), scenario)
+    return scenario

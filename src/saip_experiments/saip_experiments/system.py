@@ -304,18 +304,32 @@ class SystemClient:
 
     # --- services --------------------------------------------------------------------------
 
-    def prepare(self, srv_type: type, service: str, timeout_s: float = DEFAULT_TIMEOUT_S
-                ) -> Client:
+    def prepare(self, srv_type: type, service: str, timeout_s: float = DEFAULT_TIMEOUT_S,
+                process: RosProcess | None = None) -> Client:
         """The kept client of a service, created and waited for if new. Creating it early
         gives DDS time to match its response reader too: a server that answers before that
         loses the response (rmw_fastrtps "failed to send response"), while the request was
-        served."""
+        served. With ``process`` (the server's), fail as soon as that one exits."""
         client = self._clients.get((srv_type, service))
         if client is None:
             client = self.node.create_client(srv_type, service)
-            if not client.wait_for_service(timeout_sec=timeout_s):
+
+            def ready() -> bool:
+                if client.service_is_ready():
+                    return True
+                if process is not None and not process.running():
+                    raise HarnessCallError(f"{process.name} exited ({process.popen.returncode})"
+                                           f" before offering {service}:\n{process.output()}")
+                return False
+
+            try:
+                wait_until(ready, f"service {service}", timeout_s)
+            except WaitTimeoutError:
                 self.node.destroy_client(client)
-                raise HarnessCallError(f"service {service} not available")
+                raise HarnessCallError(f"service {service} not available") from None
+            except HarnessCallError:
+                self.node.destroy_client(client)
+                raise
             self._clients[(srv_type, service)] = client
         return client
 
