@@ -213,6 +213,11 @@ class World:
         # The joint sample `advance` returned, which `observe` reuses; None once anything
         # else moved the data (reset, phantom moved, `show`).
         self._advanced: JointSample | None = None
+        # MjData holds mj_forward's position and velocity stages of its own state (an
+        # mj_forward since the state or the model last changed): the next physics step then
+        # needs only mj_step2 (`_physics_step`), unless the integrator is RK4.
+        self._forward_current = False
+        self._split_step = self.model.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4
         self.reset()
 
     # --- construction -------------------------------------------------------------------
@@ -368,7 +373,7 @@ class World:
         self._set_braking(False)
         self._cycle = 0
         self._phantom_energy = 0.0
-        mujoco.mj_forward(self.model, self.data)
+        self._forward()
         self._cycle_power, self._cycle_pushed = 0.0, False
         self._advanced = None
         return self.observe()
@@ -397,12 +402,12 @@ class World:
         for _ in range(self.params.physics_substeps):
             self._apply_pushes()
             self._qvel_arm[:] = d.qvel
-            mujoco.mj_step(m, d)
+            self._physics_step()
             energy += self._phantom_power() * m.opt.timestep
             self._expire_pushes()
         self._phantom_energy += energy
         self._cycle += 1
-        mujoco.mj_forward(m, d)  # everything reported is consistent with q, qd at the end
+        self._forward()  # everything reported is consistent with q, qd at the end
         self._cycle_power, self._cycle_pushed = energy / self.params.cycle_time, pushed
         self._advanced = self._sample()
         return self._advanced
@@ -424,7 +429,7 @@ class World:
         self.model.body_quat[self._phantom] = pose.quat_wxyz()
         self.data.qpos[self._phantom_qadr] = 0.0
         self.data.qvel[self._phantom_dadr] = 0.0
-        mujoco.mj_forward(self.model, self.data)
+        self._forward()
         self._advanced = None
 
     def apply_push(self, link: str, wrench: ArrayLike, duration: float) -> None:
@@ -449,7 +454,7 @@ class World:
         self.data.qvel[:] = 0.0
         if phantom_displacement is not None and self._phantom >= 0:
             self.data.qpos[self._phantom_qadr] = np.asarray(phantom_displacement, dtype=float)
-        mujoco.mj_forward(self.model, self.data)
+        self._forward()
         self._advanced = None
 
     def tool_pose(self) -> tuple[Array, Array]:
@@ -472,6 +477,32 @@ class World:
         m.body_gravcomp[self._robot_bodies] = 0.0 if braking else self._gravcomp_on
         m.dof_frictionloss[self._dadr] = self._friction_brake if braking else self._friction_off
         self._braking = braking
+        self._forward_current = False  # gravity compensation and friction: the passive forces
+        # (velocity stage) and the friction rows (position stage) change
+
+    def _forward(self) -> None:
+        mujoco.mj_forward(self.model, self.data)
+        self._forward_current = True
+
+    def _physics_step(self) -> None:
+        """One mj_step; after an mj_forward of the same state and model, only its second half.
+
+        Why: mj_step begins with the stages that mj_forward computed at the end of the last
+        cycle (`advance` needs them for what it reports), identical as nothing they depend on
+        changed since: the torque enters at the actuation stage, a push at the acceleration
+        stage, both in mj_step2 (which then integrates, as mj_step; MuJoCo's split of mj_step
+        into mj_step1 and mj_step2). That half of mj_step was about a twentieth of the offline
+        runner's cycle (7 of 9 µs; docs/performance.md); every result stays bit for bit.
+        Not with RK4, which mj_step2 does not integrate. mj_step1's checks of the positions and
+        velocities (a reset, with a warning, of a state gone bad) are left out: a state gone
+        bad shows in mj_step2's check of the accelerations, which resets it as mj_step does;
+        to tell whether a check had reset the state, reading MuJoCo's warning counters, costs
+        half the saving (3.4 µs)."""
+        if self._forward_current and self._split_step:
+            mujoco.mj_step2(self.model, self.data)
+        else:
+            mujoco.mj_step(self.model, self.data)
+        self._forward_current = False
 
     def _apply_pushes(self) -> None:
         """The pushes' wrenches for the next substep; none: xfrc_applied stays zero (the last

@@ -253,6 +253,42 @@ def test_same_commands_give_bit_identical_runs() -> None:
     assert any(r.robot_contacts for r in runs[0])
 
 
+def _mj_step_only(world: World) -> World:
+    """The same world stepping with a whole mj_step each time (`World._physics_step` without
+    its split)."""
+    world._split_step = False
+    return world
+
+
+@pytest.mark.parametrize("substeps", [1, 2])
+def test_the_split_physics_step_gives_mj_steps_run_bit_for_bit(substeps: int) -> None:
+    """Through contact with the phantom, a push, the brakes closing and opening, and a phantom
+    moved between cycles: every field of every cycle equal."""
+    params = SimParameters(joint_damping=TEST_DAMPING, physics_substeps=substeps)
+    runs = []
+    for world in (World(params, load_scene(SCENE_FILE)),
+                  _mj_step_only(World(params, load_scene(SCENE_FILE)))):
+        tool = world.reset().tool_position
+        world.set_phantom_pose(Pose(xyz=(tool[0] + 0.2, tool[1], tool[2])))
+        results = _push_tool_forward(world, 250)
+        world.apply_push("lwr_link_4", [0.0, 30.0, 0.0, 0.0, 0.0, 0.0], 0.02)
+        results += _push_tool_forward(world, 50)
+        results += run(world, 30, braking=True) + run(world, 20)
+        world.set_phantom_pose(Pose(xyz=(tool[0] + 0.25, tool[1], tool[2])))
+        results += _push_tool_forward(world, 50)
+        runs.append(results)
+    assert any(r.robot_contacts for r in runs[0]) and any(r.push_active for r in runs[0])
+    for a, b in zip(*runs, strict=True):
+        for name in StepResult._fields:
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+def test_rk4_steps_whole() -> None:
+    """mj_step2 integrates by Euler where the model asks for RK4."""
+    assert not World(SimParameters(integrator="RK4"))._split_step
+    assert World(SimParameters())._split_step
+
+
 def test_joint_damping_and_friction_parameters_reach_the_model() -> None:
     damping = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0)
     world = World(SimParameters(joint_damping=damping, joint_friction=(0.5,) * 7))
