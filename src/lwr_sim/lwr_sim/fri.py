@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 from lwr_sim.sim_parameters import SimParameters
 from saip_common.fri_protocol import FriQuality as Quality  # friComm.h's FRI_QUALITY
 from saip_common.percentiles import nearest_rank
+from saip_common.values import all_finite
 
 
 class Mode(IntEnum):
@@ -279,7 +280,7 @@ class FriLink:
                    now: float) -> CommandVerdict:
         """Receive a torque command [N*m] answering the state ``stamp``, at time ``now`` [s]."""
         tau_array = np.asarray(tau, dtype=float)
-        if tau_array.shape != (self._n,) or not np.isfinite(tau_array).all():
+        if tau_array.shape != (self._n,) or not all_finite(tau_array):
             self._counts["rejected"] += 1
             return CommandVerdict.REJECTED
         sent = self._sent.get(stamp)

@@ -48,6 +48,7 @@ import lwr_description as description
 from lwr_sim.fri import JointLimits
 from lwr_sim.scene import Phantom, Pose, Scene, Shape
 from lwr_sim.sim_parameters import SimParameters
+from saip_common.values import all_finite
 
 Array = NDArray[np.float64]
 
@@ -466,7 +467,7 @@ class World:
 
     def _joint_vector(self, label: str, value: ArrayLike) -> Array:
         v = np.asarray(value, dtype=float)
-        if v.shape != (len(self.joint_names),) or not np.isfinite(v).all():
+        if v.shape != (len(self.joint_names),) or not all_finite(v):
             raise WorldError(f"{label} = {value!r} must be {len(self.joint_names)} finite numbers")
         return v
 

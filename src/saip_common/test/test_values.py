@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from saip_common.values import BadValueError, finite_number, number_items
+from saip_common.values import BadValueError, all_finite, finite_number, number_items
 
 
 @pytest.mark.parametrize("value", [1, 2.5, -3.0, np.float64(0.25), np.int32(4)])
@@ -47,3 +47,19 @@ def test_what_is_not_a_list_of_the_length_is_refused(value: object, length: int 
                                                      reason: str) -> None:
     with pytest.raises(BadValueError, match=reason):
         number_items(value, length)
+
+
+@pytest.mark.parametrize(("values", "finite"), [
+    ([0.0, -1.5, 3.0], True),
+    ([1e200, -1e200], True),  # Σ a_i² overflows: the full test decides
+    ([], True),
+    ([0.0, math.nan], False),
+    ([math.inf, 0.0], False),
+    ([1e200, -math.inf], False),
+    ([[1.0, 2.0], [3.0, math.nan]], False),  # not a vector: the full test
+    ([[1.0, 2.0], [3.0, 4.0]], True),
+])
+@pytest.mark.filterwarnings("ignore:overflow encountered in dot:RuntimeWarning")
+def test_all_finite_is_numpys_isfinite_all(values: list, finite: bool) -> None:
+    a = np.array(values, dtype=float)
+    assert all_finite(a) is finite is bool(np.isfinite(a).all())

@@ -22,6 +22,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from lwr_description import BASE_FRAME
 from saip_common.cdr import Field, JointStateView
+from saip_common.values import all_finite
 from saip_controller.core import JointLimits, SaipOutput
 from saip_controller.core.trajectory import (
     JointTrajectoryPlan,
@@ -63,11 +64,6 @@ class JointOrder:
         return order
 
 
-def _all_finite(a: np.ndarray) -> bool:
-    # Σ a_i² is finite only if every a_i is (one that overflows takes the full test)
-    return math.isfinite(a.dot(a)) or bool(np.isfinite(a).all())
-
-
 def joint_state_arrays(msg: JointState | JointStateView, order: JointOrder
                        ) -> tuple[np.ndarray, np.ndarray]:
     """q [rad] and q̇ [rad/s] in model order; refuses wrong sizes, names or non-finite values."""
@@ -82,7 +78,7 @@ def joint_state_arrays(msg: JointState | JointStateView, order: JointOrder
     qd = np.asarray(msg.velocity, dtype=float)
     if index is not None:
         q, qd = q[index], qd[index]
-    if not (_all_finite(q) and _all_finite(qd)):
+    if not (all_finite(q) and all_finite(qd)):
         raise RejectedInputError("state_not_finite", "position or velocity is not finite")
     return q, qd
 

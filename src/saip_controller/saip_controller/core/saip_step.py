@@ -30,6 +30,8 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from saip_common.values import all_finite
+
 from .energy_tanks import EnergyTanks
 from .errors import InputError
 from .fault_injection import with_fault
@@ -61,8 +63,7 @@ def _ro(a: FloatArray) -> FloatArray:
 def _finite(name: str, a: FloatArray) -> FloatArray:
     """``a`` as a float array; InputError unless every element is finite."""
     a = np.asarray(a, dtype=float)
-    # Σ a_i² is finite only if every a_i is (a finite one that overflows takes the full test)
-    if not ((a.ndim == 1 and math.isfinite(a.dot(a))) or np.isfinite(a).all()):
+    if not all_finite(a):
         raise InputError(name, a, "not finite")
     return a
 
