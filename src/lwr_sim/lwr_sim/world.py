@@ -147,6 +147,17 @@ def _frozen(array: ArrayLike) -> Array:
     return out
 
 
+def _addresses(indices: Sequence[int]) -> slice | Array:
+    """MuJoCo addresses (into qpos, qvel, ctrl) as a slice where they are consecutive, as the
+    arm's are: numpy reads a slice in half the time of an index array (0.5 against 1.2 µs),
+    and a cycle reads about ten. Read through a slice, an array is a view into MjData, which
+    `_frozen` copies."""
+    first = int(indices[0])
+    if [int(i) for i in indices] == list(range(first, first + len(indices))):
+        return slice(first, first + len(indices))
+    return np.array(indices, dtype=int)
+
+
 def _sealed(fresh: Array) -> Array:
     """A new array nobody else holds (fancy indexing, arithmetic), made read-only: the copy
     `_frozen` would make is not needed, and at 1 kHz a dozen of them cost ~8 µs a cycle."""
@@ -309,10 +320,10 @@ class World:
         if base < 0 or np.any(m.body_pos[base] != 0.0) or np.any(m.body_quat[base] != [1, 0, 0, 0]):
             raise WorldError(f"{description.BASE_FRAME!r} must sit at the world origin")
         jnt = [mujoco.mj_name2id(m, obj.mjOBJ_JOINT, n) for n in self.joint_names]
-        self._qadr = np.array([m.jnt_qposadr[j] for j in jnt])
-        self._dadr = np.array([m.jnt_dofadr[j] for j in jnt])
-        self._act = np.array([mujoco.mj_name2id(m, obj.mjOBJ_ACTUATOR, f"{n}_motor")
-                              for n in self.joint_names])
+        self._qadr = _addresses([m.jnt_qposadr[j] for j in jnt])
+        self._dadr = _addresses([m.jnt_dofadr[j] for j in jnt])
+        self._act = _addresses([mujoco.mj_name2id(m, obj.mjOBJ_ACTUATOR, f"{n}_motor")
+                                for n in self.joint_names])
         self.link_names = tuple(n for n in self._robot_body_names
                                 if m.body_geomnum[mujoco.mj_name2id(m, obj.mjOBJ_BODY, n)] > 0)
         self._body_ids = {n: mujoco.mj_name2id(m, obj.mjOBJ_BODY, n)
@@ -330,8 +341,8 @@ class World:
         self._phantom = mujoco.mj_name2id(m, obj.mjOBJ_BODY, PHANTOM_BODY)
         if self._phantom >= 0:
             pj = [mujoco.mj_name2id(m, obj.mjOBJ_JOINT, f"phantom_{a}") for a in "xyz"]
-            self._phantom_qadr = np.array([m.jnt_qposadr[j] for j in pj])
-            self._phantom_dadr = np.array([m.jnt_dofadr[j] for j in pj])
+            self._phantom_qadr = _addresses([m.jnt_qposadr[j] for j in pj])
+            self._phantom_dadr = _addresses([m.jnt_dofadr[j] for j in pj])
         self._gravcomp_on = m.body_gravcomp[self._robot_bodies].copy()
         self._friction_off = m.dof_frictionloss[self._dadr].copy()
         self._frictionless = not self._friction_off.any()
@@ -612,7 +623,7 @@ class World:
 
     def _sample(self) -> JointSample:
         d = self.data
-        return JointSample(q=_sealed(d.qpos[self._qadr]), qd=_sealed(d.qvel[self._dadr]),
+        return JointSample(q=_frozen(d.qpos[self._qadr]), qd=_frozen(d.qvel[self._dadr]),
                            tau_msr=_sealed(self._tau_msr()))
 
     def _result(self, phantom_power: float, pushed: bool) -> StepResult:
@@ -621,15 +632,16 @@ class World:
         position, rotation = self.tool_pose()
         quat = np.zeros(4)
         mujoco.mju_mat2Quat(quat, rotation.reshape(9))
-        gravity = d.qfrc_gravcomp[self._dadr] if not self._braking else np.zeros(len(self._dadr))
+        gravity = (d.qfrc_gravcomp[self._dadr] if not self._braking
+                   else np.zeros(len(self.joint_names)))
         displacement = (d.qpos[self._phantom_qadr] if self._phantom >= 0 else np.zeros(3))
         if self._phantom >= 0:
             displacement = d.xmat[self._phantom].reshape(3, 3) @ displacement
         sample = self._advanced if self._advanced is not None else self._sample()
         return StepResult(
             time=float(d.time), cycle=self._cycle, q=sample.q,
-            qd=sample.qd, tau_cmd=_sealed(d.actuator_force[self._act]),
-            tau_gravity=_sealed(gravity), tau_msr=sample.tau_msr,
+            qd=sample.qd, tau_cmd=_frozen(d.actuator_force[self._act]),
+            tau_gravity=_frozen(gravity), tau_msr=sample.tau_msr,
             tool_position=_sealed(position), tool_quat_wxyz=_sealed(quat),
             tool_rotation=_frozen(rotation), link_wrenches=_sealed(links),
             phantom_wrench=_sealed(phantom), phantom_power=phantom_power,

@@ -15,7 +15,7 @@ import pytest
 from lwr_description import JOINT_NAMES, TOOL_FRAME, urdf_path
 from lwr_sim.scene import Pose, load_scene
 from lwr_sim.sim_parameters import SimParameters
-from lwr_sim.world import ArmEnergy, StepResult, World, WorldError
+from lwr_sim.world import ArmEnergy, StepResult, World, WorldError, _addresses
 
 SCENE_FILE = Path(__file__).resolve().parents[3] / "config" / "scene.yaml"
 ZERO = np.zeros(len(JOINT_NAMES))
@@ -205,6 +205,22 @@ def test_results_are_read_only(world: World) -> None:
     result = world.step(ZERO)
     with pytest.raises(ValueError, match="read-only"):
         result.q[0] = 1.0
+
+
+def test_results_are_copies_the_next_cycle_leaves_alone(world: World) -> None:
+    """The arm's addresses are read through slices (views into MjData): every field must
+    still be a copy of its cycle."""
+    first = world.step(ZERO)
+    kept = {name: np.copy(getattr(first, name)) for name in StepResult._fields}
+    world.step(np.full(len(JOINT_NAMES), 20.0))
+    for name, value in kept.items():
+        np.testing.assert_array_equal(getattr(first, name), value, err_msg=name)
+    assert first.q is not world.observe().q
+
+
+def test_addresses_are_slices_only_where_consecutive() -> None:
+    assert _addresses([3, 4, 5]) == slice(3, 6)
+    np.testing.assert_array_equal(_addresses([0, 2, 1]), [0, 2, 1])
 
 
 def _world_with_phantom_ahead() -> World:
