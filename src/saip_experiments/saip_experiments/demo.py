@@ -34,7 +34,7 @@ from saip_experiments.analysis import read_bag, run_summary
 from saip_experiments.picture import render_instant, world_of
 from saip_experiments.plots import standard_plots
 from saip_experiments.runner import LINKS, LinkNotReadyError, RunResult, run_scenario
-from saip_experiments.scenario import Scenario, load_scenario
+from saip_experiments.scenario import Scenario, ScenarioError, load_scenario
 
 #: Command mode a real-time demo must hold for its figures to be the scenario's (issue #12's
 #: target for the loop).
@@ -107,7 +107,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--bag-wall-time", action="store_true",
                         help="record the bag on the system clock (default: simulated time)")
     args = parser.parse_args(argv)
-    scenario = load_scenario(args.scenario)
+    try:
+        scenario = load_scenario(args.scenario)
+    except ScenarioError as exc:
+        parser.error(str(exc))
     if args.out.exists():
         shutil.rmtree(args.out)  # results of one run only, never a mix
     start = time.monotonic()

@@ -18,6 +18,7 @@ import argparse
 import json
 import os
 import shutil
+import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -723,33 +724,54 @@ def _own_domain() -> None:
     print(f"experiments in ROS domain {os.environ['ROS_DOMAIN_ID']}")
 
 
+OFFLINE_STUDIES = ("fig6_06_07", "fig6_02_cost")  # offline sweeps beside the experiments
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Exit 0 when every check of what ran passed, 1 when one failed, 2 for an unknown name."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("names", nargs="*", help="experiments or variants (default: all)")
     parser.add_argument("--offline", action="store_true", help="run every scenario offline")
     args = parser.parse_args(argv)
-    _own_domain()
     wanted = set(args.names)
+    known = {e.name for e in EXPERIMENTS} | {v for e in EXPERIMENTS for v in e.variants}
+    unknown = wanted - known - set(OFFLINE_STUDIES)
+    if unknown:
+        parser.error(f"unknown experiment {', '.join(sorted(unknown))}; one of "
+                     f"{', '.join([*(e.name for e in EXPERIMENTS), *OFFLINE_STUDIES])} or a "
+                     "variant of one")
+    _own_domain()
     started = time.monotonic()
     OUT.mkdir(parents=True, exist_ok=True)
+    failed: list[str] = []
     for experiment in EXPERIMENTS:
         if not wanted or experiment.name in wanted or wanted & set(experiment.variants):
             t0 = time.monotonic()
             for summary in run_experiment(experiment, args.offline):
-                failed = [c["name"] for c in summary["checks"] if not c["passed"]]
-                print(f"  {summary['scenario']}: {len(summary['checks']) - len(failed)}/"
-                      f"{len(summary['checks'])} checks passed" +
-                      (f"; FAILED: {failed}" if failed else ""))
+                failed += _report_checks(summary["scenario"], summary["checks"])
             print(f"{experiment.name} done in {time.monotonic() - t0:.0f} s")
     if not wanted or "fig6_06_07" in wanted:
         sweep = run_sweep(OUT / "fig6_06_07")
+        failed += _report_checks("fig6_06_07", sweep["checks"])
         print(f"fig6_06_07 (offline sweep) done in {sweep['wall_time_s']} s")
     if not wanted or "fig6_02_cost" in wanted:
         cost = run_cost(OUT / "fig6_02_cost")
+        failed += _report_checks("fig6_02_cost", cost["checks"])
         print(f"fig6_02_cost (offline) done in {cost['wall_time_s']} s")
     report = write_report(OUT)
     print(f"experiments finished in {time.monotonic() - started:.0f} s; {report}")
+    if failed:
+        print(f"experiments: {len(failed)} checks FAILED: {'; '.join(failed)}", file=sys.stderr)
+        return 1
     return 0
+
+
+def _report_checks(name: str, checks: list[Check]) -> list[str]:
+    """Print how many of a run's checks passed; the failed ones, named by run."""
+    failed = [c["name"] for c in checks if not c["passed"]]
+    print(f"  {name}: {len(checks) - len(failed)}/{len(checks)} checks passed"
+          + (f"; FAILED: {failed}" if failed else ""))
+    return [f"{name}: {c}" for c in failed]
 
 
 if __name__ == "__main__":
