@@ -10,7 +10,7 @@ off (as in the nodes' hot loops, `saip_common.hot_loop.GcPacer`):
 - for a SaipState of one real step of the controller core: the message filled as the node did
   before ~/state went raw (`state_values` written field by field into a preallocated message,
   as the former ``fill_state``) and ``serialize_message``, against ``state_values`` and
-  `SaipStateEncoder.encode`; and each part alone;
+  `StampedEncoder.encode`; and each part alone;
 - through one publisher and one subscription of this process (wait set + take, as
   `saip_common.hot_loop.HotSubscription`): ``take_message(type, False)`` against
   ``take_message(type, True)`` + decode, and ``publish(msg)`` after writing the message's
@@ -46,7 +46,7 @@ from saip_common.cdr import (
     Field,
     JointStateDecoder,
     JointStateEncoder,
-    SaipStateEncoder,
+    StampedEncoder,
     TorqueCommandDecoder,
     TorqueCommandEncoder,
     decode_joint_state,
@@ -167,7 +167,7 @@ def state_lines(calls: int, repeat: int) -> list[str]:
     """~/state's cycle: fill the message + serialize_message against state_values + encode."""
     out, H_d0 = saip_output()
     target_pose = pose_values(H_d0)  # once per target, in both ways
-    message, encoder = StateMessage(FRAME_ID), SaipStateEncoder(SaipState, NAMES, FRAME_ID)
+    message, encoder = StateMessage(FRAME_ID), StampedEncoder(SaipState, NAMES, FRAME_ID)
 
     def fields() -> dict[str, Field]:
         values = state_values(out)
@@ -179,11 +179,11 @@ def state_lines(calls: int, repeat: int) -> list[str]:
     ops = [
         ("fill message + serialize_message", lambda: serialize_message(message.fill(1, 2,
                                                                                  fields()))),
-        ("state_values + SaipStateEncoder.encode", lambda: encoder.encode(1, 2, fields())),
+        ("state_values + StampedEncoder.encode", lambda: encoder.encode(1, 2, fields())),
         ("  state_values (in both)", fields),
         ("  fill message", lambda: message.fill(1, 2, values)),
         ("  serialize_message", lambda: serialize_message(filled)),
-        ("  SaipStateEncoder.encode", lambda: encoder.encode(1, 2, values)),
+        ("  StampedEncoder.encode", lambda: encoder.encode(1, 2, values)),
     ]
     lines = [f"SaipState, 7 joints ({calls} calls x {repeat}): best / median µs per call"]
     for label, call in ops:

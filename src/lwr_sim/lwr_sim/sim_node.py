@@ -68,7 +68,13 @@ from lwr_sim.scene import Pose, Scene, SceneError, load_scene
 from lwr_sim.sim_cycle import SimCycle, stamp_of
 from lwr_sim.sim_parameters import SCHEMA, SimParameters
 from lwr_sim.world import StepResult, World, WorldError
-from saip_common.cdr import CdrError, JointStateEncoder, TorqueCommandDecoder, TorqueCommandView
+from saip_common.cdr import (
+    CdrError,
+    JointStateEncoder,
+    StampedEncoder,
+    TorqueCommandDecoder,
+    TorqueCommandView,
+)
 from saip_common.hot_loop import CYCLE_QOS, PUBLISH_QOS, GcPacer, HotSubscription, run_cycle_node
 from saip_common.ros import ParameterBinding
 from saip_msgs.msg import ContactStatus, LinkStatus, TorqueCommand
@@ -131,6 +137,11 @@ class LwrSimNode(Node):
         # commands are decoded from their bytes (`saip_common.cdr`, docs/performance.md).
         self._state_encoder = JointStateEncoder(self._names, BASE_FRAME)
         self._command_decoder = TorqueCommandDecoder(self._names)
+        # So do the observers' topics (a message object filled and published: 21 µs here, the
+        # bytes 2.5 and their encoding a few more); a lockstep run publishes them every cycle.
+        self._pose_encoder = StampedEncoder(PoseStamped, frame_id=BASE_FRAME)
+        self._wrench_encoder = StampedEncoder(WrenchStamped, frame_id=BASE_FRAME)
+        self._contact_encoder = StampedEncoder(ContactStatus, frame_id=BASE_FRAME)
         self.get_logger().info(
             f"{len(self._names)} joints, {p.clock_mode} clock, cycle {p.cycle_time * 1e3:g} ms, "
             f"gravity {'by the robot' if p.gravity_by_robot else 'not compensated'}, "
@@ -339,13 +350,14 @@ class LwrSimNode(Node):
         if r is None:
             return
         if _due(cycle, p.tool_pose_decimation, 2):
-            self._pub_pose.publish(_pose_msg(self._stamp_msg(), r))
+            (x, y, z), (w, qx, qy, qz) = r.tool_position.tolist(), r.tool_quat_wxyz.tolist()
+            self._pub_pose.publish(self._pose_encoder.encode(
+                *self._sim.stamp, {"pose": (x, y, z, qx, qy, qz, w)}))
         if p.contacts_decimation:
             self._contacts.offer(cycle, r)
             if _due(cycle, p.contacts_decimation, 3):
                 peak_cycle, peak = self._contacts.take() or (cycle, r)
-                sec, nanosec = stamp_of(peak_cycle, self._sim.cycle_ns)
-                self._publish_contacts(Time(sec=sec, nanosec=nanosec), peak)
+                self._publish_contacts(*stamp_of(peak_cycle, self._sim.cycle_ns), peak)
 
     def _stamp_msg(self) -> Time:
         """This cycle's stamp as a message, built only for a topic that goes out (the
@@ -372,23 +384,16 @@ class LwrSimNode(Node):
         msg.header.frame_id = BASE_FRAME
         return msg
 
-    def _publish_contacts(self, stamp: Time, r: StepResult) -> None:
+    def _publish_contacts(self, sec: int, nanosec: int, r: StepResult) -> None:
+        """The contact topics of the observation ``r``, stamped (sec, nanosec)."""
         robot = np.sum(r.link_wrenches, axis=0)
         for pub, wrench in ((self._pub_robot_wrench, robot),
                             (self._pub_phantom_wrench, r.phantom_wrench)):
-            msg = WrenchStamped()
-            msg.header.stamp = stamp
-            msg.header.frame_id = BASE_FRAME
-            f, t = msg.wrench.force, msg.wrench.torque
-            f.x, f.y, f.z, t.x, t.y, t.z = (float(v) for v in wrench)
-            pub.publish(msg)
-        contact = ContactStatus(robot_contacts=r.robot_contacts,
-                                phantom_power=r.phantom_power, phantom_energy=r.phantom_energy)
-        contact.header.stamp = stamp
-        contact.header.frame_id = BASE_FRAME
-        d = contact.phantom_displacement
-        d.x, d.y, d.z = (float(v) for v in r.phantom_displacement)
-        self._pub_contact.publish(contact)
+            pub.publish(self._wrench_encoder.encode(sec, nanosec, {"wrench": wrench.tolist()}))
+        self._pub_contact.publish(self._contact_encoder.encode(sec, nanosec, {
+            "robot_contacts": r.robot_contacts, "phantom_power": float(r.phantom_power),
+            "phantom_energy": float(r.phantom_energy),
+            "phantom_displacement": r.phantom_displacement.tolist()}))
 
     def _on_command(self, raw: bytes, received: float) -> bool:
         """Hand one command, taken at ``received`` [s, the link's clock], to the link; True if
@@ -497,16 +502,6 @@ def _due(cycle: int, decimation: int, phase: int) -> bool:
 def _finite(value: float) -> float:
     """Statistics of an empty window are inf; messages carry 0 instead (the counters tell)."""
     return value if np.isfinite(value) else 0.0
-
-
-def _pose_msg(stamp: Time, r: StepResult) -> PoseStamped:
-    msg = PoseStamped()
-    msg.header.stamp = stamp
-    msg.header.frame_id = BASE_FRAME
-    p, q = msg.pose.position, msg.pose.orientation
-    p.x, p.y, p.z = (float(v) for v in r.tool_position)
-    q.w, q.x, q.y, q.z = (float(v) for v in r.tool_quat_wxyz)
-    return msg
 
 
 def _lockstep_runs_flat_out(node: LwrSimNode) -> str | None:

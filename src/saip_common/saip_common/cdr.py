@@ -1,5 +1,6 @@
 """Hand-written CDR for the per-cycle messages: sensor_msgs/JointState, saip_msgs/TorqueCommand,
-and the encoder of saip_msgs/SaipState (`SaipStateEncoder`).
+and the encoder of saip_msgs/SaipState and of the simulator's observers' topics
+(`StampedEncoder`).
 
 Why: the 1 kHz loop is CPU-bound, and rclpy's message path is a large part of it. Taking a
 message as a Python object (``take_message(type, False)``) or publishing one converts every
@@ -13,7 +14,7 @@ masked integer and views the doubles in place. Measured (``python -m tools.bench
 4.4-4.7 µs to publish raw instead of 8.0-11.8 µs, and 5.0-5.3 µs to take raw and decode
 instead of 12.0-17.2 µs: ~10 µs less per message; a TorqueCommand 3.9 + 4.2-4.3 µs instead
 of 7.0-7.6 + 10.4-11.0 µs: ~9 µs less. A SaipState (one step of the real core, 7 joints) goes
-from the step's output to bytes in 11.9 µs (``state_values`` + `SaipStateEncoder.encode`, 4.0 of
+from the step's output to bytes in 11.9 µs (``state_values`` + `StampedEncoder.encode`, 4.0 of
 it the encode) instead of 32.6 µs (the message filled + ``serialize_message``), hot caches.
 
 Format: XCDR1 (plain CDR) as rmw_fastrtps writes it: a 4-byte encapsulation header
@@ -363,7 +364,7 @@ _PRIMITIVES = {"boolean": "?", "octet": "B", "uint8": "B", "int8": "b", "uint16"
                "float": "f", "double": "d"}
 _PREFIX_FIELDS = (("header", "std_msgs/Header"), ("name", "sequence<string>"))
 
-# One field's value for `SaipStateEncoder.encode`: a primitive, a sequence of one value per joint,
+# One field's value for `StampedEncoder.encode`: a primitive, a sequence of one value per joint,
 # or a nested message's primitives flat, in their fields' order (a Pose: x, y, z, qx, qy, qz, qw).
 Field = float | bool | Sequence[float] | Sequence[bool]
 
@@ -394,25 +395,33 @@ class _Plan(NamedTuple):
     counted: bool
 
 
-class SaipStateEncoder:
-    """Message bytes for fixed joint names and frame_id, ready for publish(): saip_msgs/SaipState,
-    or any message of a header, a string[] name and then fields of fixed size.
+class StampedEncoder:
+    """Message bytes for a fixed frame_id (and fixed joint names), ready for publish(): a
+    message of a header, then a string[] name if ``names`` are given, then fields of fixed
+    size: saip_msgs/SaipState with the joints' names; geometry_msgs/PoseStamped and
+    WrenchStamped, saip_msgs/ContactStatus without.
 
     The layout is read from the message class (``get_fields_and_field_types()``, nested types
     imported by name), so a field added to the .msg changes it, and `encode` refuses values
-    that do not name every field after header and name: primitives, sequences of one value per
-    joint, nested messages of primitives. Fixed names and lengths fix every offset after the
-    constant prefix, so the body is one `struct.Struct` (its padding as ``x``) packed per call.
+    that do not name every field after the prefix: primitives, sequences of one value per
+    joint, nested messages of primitives. A fixed prefix and fixed lengths fix every offset
+    after it, so the body is one `struct.Struct` (its padding as ``x``) packed per call.
     The class is an argument so that this module imports without ROS.
     """
 
-    def __init__(self, msg_class: type, names: Sequence[str], frame_id: str = "") -> None:
-        self.names = tuple(names)
+    def __init__(self, msg_class: type, names: Sequence[str] | None = None,
+                 frame_id: str = "") -> None:
+        self.names = tuple(names or ())
         n = len(self.names)
         fields = list(msg_class.get_fields_and_field_types().items())
-        if tuple(fields[:2]) != _PREFIX_FIELDS:
-            raise TypeError(f"{msg_class.__name__} does not start with {_PREFIX_FIELDS}")
-        self._buf = bytearray(_prefix(frame_id, self.names))
+        prefix = _PREFIX_FIELDS if names is not None else _PREFIX_FIELDS[:1]
+        if tuple(fields[:len(prefix)]) != prefix or (
+                names is None and tuple(fields[1:2]) == _PREFIX_FIELDS[1:]):
+            raise TypeError(f"{msg_class.__name__} does not start with {prefix}"
+                            + (" alone: give the names" if names is None else ""))
+        fields = fields[len(prefix):]
+        head = HEADER + bytes(8) + _string(frame_id)
+        self._buf = bytearray(_prefix(frame_id, self.names) if names is not None else head)
         at, fmt, plan = len(self._buf), ["<"], []
 
         def put(code: str, count: int = 1) -> None:
@@ -422,12 +431,12 @@ class SaipStateEncoder:
             fmt.append(f"{gap}x" * bool(gap) + f"{count}" * (count > 1) + code)
             at += gap + count * size
 
-        for name, kind in fields[2:]:
+        for name, kind in fields:
             element = kind.removeprefix("sequence<").removesuffix(">")
             if kind in _PRIMITIVES:
                 put(_PRIMITIVES[kind])
                 plan.append(_Plan(name=name, size=None, counted=False))
-            elif kind.startswith("sequence<") and element in _PRIMITIVES:
+            elif kind.startswith("sequence<") and element in _PRIMITIVES and names is not None:
                 put("I")
                 if n:  # an empty sequence has no alignment gap
                     put(_PRIMITIVES[element], n)

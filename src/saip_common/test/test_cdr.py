@@ -18,6 +18,7 @@ from collections.abc import Callable, Iterator, Sequence
 import numpy as np
 import pytest
 from cdr_reference import outside, reference_message
+from geometry_msgs.msg import PoseStamped, WrenchStamped
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
@@ -30,13 +31,13 @@ from saip_common.cdr import (
     CdrError,
     JointStateDecoder,
     JointStateEncoder,
-    SaipStateEncoder,
+    StampedEncoder,
     TorqueCommandDecoder,
     TorqueCommandEncoder,
     decode_joint_state,
     decode_torque_command,
 )
-from saip_msgs.msg import SaipState, TorqueCommand
+from saip_msgs.msg import ContactStatus, SaipState, TorqueCommand
 from support.rosproc import GraphProbe
 
 SETTINGS = settings(derandomize=True, max_examples=150, deadline=None,
@@ -228,7 +229,7 @@ def test_encoder_refuses_wrong_sizes_and_stamps_it_cannot_write() -> None:
         TorqueCommandEncoder(LWR).encode(0, -1, np.zeros(7))
 
 
-# --- SaipStateEncoder: a layout read from the message class -------------------------------------
+# --- StampedEncoder: a layout read from the message class -------------------------------------
 
 def leaves(msg: object) -> list[tuple[object, str]]:
     """(message, attribute) of every primitive of a nested message, depth first in field order."""
@@ -246,7 +247,7 @@ def to_float(bits: int) -> float:
 
 
 @st.composite
-def saip_states(draw: st.DrawFn) -> tuple[SaipStateEncoder, int, int, dict, SaipState]:
+def saip_states(draw: st.DrawFn) -> tuple[StampedEncoder, int, int, dict, SaipState]:
     """An encoder for random names and frame_id, a stamp, random values of every field (any
     bits), and the rclpy message holding them."""
     n = draw(st.integers(0, 10))
@@ -272,7 +273,7 @@ def saip_states(draw: st.DrawFn) -> tuple[SaipStateEncoder, int, int, dict, Saip
             values[field] = [to_float(draw(double_bits)) for _ in parts]
             for (owner, attribute), value in zip(parts, values[field], strict=True):
                 setattr(owner, attribute, value)
-    return SaipStateEncoder(SaipState, name, frame_id), s, ns, values, msg
+    return StampedEncoder(SaipState, name, frame_id), s, ns, values, msg
 
 
 @SETTINGS
@@ -289,10 +290,59 @@ def test_saip_state_encoder_writes_rclpys_bytes(case: tuple) -> None:
     assert reference_message(deserialize_message(mine, SaipState))[0] == ref
 
 
+OBSERVED = (PoseStamped, WrenchStamped, ContactStatus)  # the simulator's observers' topics
+
+
+@st.composite
+def observed_messages(draw: st.DrawFn) -> tuple[StampedEncoder, int, int, dict, object]:
+    """A message of the simulator's observers (no joint names) with any frame_id, stamp and
+    bits of every double, its encoder and the values by field."""
+    msg_class = draw(st.sampled_from(OBSERVED))
+    frame_id, s, ns = draw(text), draw(sec), draw(nanosec)
+    msg = msg_class()
+    msg.header.frame_id = frame_id
+    msg.header.stamp.sec, msg.header.stamp.nanosec = s, ns
+    values: dict = {}
+    for field, kind in list(msg_class.get_fields_and_field_types().items())[1:]:
+        if kind == "uint32":
+            values[field] = draw(st.integers(0, 2**32 - 1))
+            setattr(msg, field, values[field])
+        elif kind == "double":
+            values[field] = to_float(draw(double_bits))
+            setattr(msg, field, values[field])
+        else:
+            parts = leaves(getattr(msg, field))
+            values[field] = [to_float(draw(double_bits)) for _ in parts]
+            for (owner, attribute), value in zip(parts, values[field], strict=True):
+                setattr(owner, attribute, value)
+    return StampedEncoder(msg_class, frame_id=frame_id), s, ns, values, msg
+
+
+@SETTINGS
+@given(observed_messages())
+def test_stamped_encoder_writes_rclpys_bytes_for_the_observers_topics(case: tuple) -> None:
+    encoder, s, ns, values, msg = case
+    ref, pads = reference_message(msg)
+    theirs = serialize_message(msg)
+    assert len(theirs) >= len(ref) and outside(theirs, pads, len(ref)) == ref
+    mine = encoder.encode(s, ns, values)
+    assert mine == ref
+    assert reference_message(deserialize_message(mine, type(msg)))[0] == ref
+
+
+def test_a_message_with_joint_names_needs_them_and_one_without_refuses_them() -> None:
+    with pytest.raises(TypeError, match="give the names"):
+        StampedEncoder(SaipState)
+    with pytest.raises(TypeError, match="does not start with"):
+        StampedEncoder(PoseStamped, LWR)
+    with pytest.raises(TypeError, match="b: sequence<double> has no fixed size"):
+        StampedEncoder(message_class({"header": "std_msgs/Header", "b": "sequence<double>"}))
+
+
 def test_saip_state_layout_is_the_message_classs() -> None:
     """Every field after header and name, in the .msg's order (nested ones whole): a field
     added to SaipState.msg is one more that encode() asks for."""
-    encoder = SaipStateEncoder(SaipState, LWR, "world")
+    encoder = StampedEncoder(SaipState, LWR, "world")
     assert encoder.fields == tuple(SaipState.get_fields_and_field_types())[2:]
     assert encoder.fields[-1] == "compute_time" and "spring_wrench" in encoder.fields
 
@@ -307,16 +357,16 @@ PREFIX = {"header": "std_msgs/Header", "name": "sequence<string>"}
 
 def test_saip_state_encoder_follows_fields_added_or_reordered() -> None:
     """The layout is the class's: a field moved moves in the bytes, a field added must be given."""
-    two = SaipStateEncoder(message_class({**PREFIX, "a": "double", "b": "sequence<boolean>"}),
+    two = StampedEncoder(message_class({**PREFIX, "a": "double", "b": "sequence<boolean>"}),
                            ("j",))
-    swapped = SaipStateEncoder(message_class({**PREFIX, "b": "sequence<boolean>", "a": "double"}),
+    swapped = StampedEncoder(message_class({**PREFIX, "b": "sequence<boolean>", "a": "double"}),
                                ("j",))
     values = {"a": 1.5, "b": [True]}
     # The names end at byte 32 (28 past the origin): a double there needs 4 bytes of padding.
     prefix = two.encode(0, 0, values)[:32]
     assert two.encode(0, 0, values) == prefix + struct.pack("<4xdI?", 1.5, 1, True)
     assert swapped.encode(0, 0, values) == prefix + struct.pack("<I?7xd", 1, True, 1.5)
-    added = SaipStateEncoder(message_class({**PREFIX, "a": "double", "b": "sequence<boolean>",
+    added = StampedEncoder(message_class({**PREFIX, "a": "double", "b": "sequence<boolean>",
                                             "c": "int32"}), ("j",))
     with pytest.raises(ValueError, match=r"\['c'\] missing or unknown"):
         added.encode(0, 0, values)
@@ -333,19 +383,19 @@ def test_saip_state_encoder_follows_fields_added_or_reordered() -> None:
 def test_saip_state_encoder_refuses_what_has_no_fixed_layout(fields: dict[str, str],
                                                              reason: str) -> None:
     with pytest.raises(TypeError, match=reason):
-        SaipStateEncoder(message_class(fields), LWR)
+        StampedEncoder(message_class(fields), LWR)
 
 
 def test_the_generic_layout_is_the_joint_state_encoders() -> None:
     """A JointState is a header, names and fixed-size fields: the two encoders agree."""
     q = np.linspace(-1.0, 1.0, 7)
-    generic = SaipStateEncoder(JointState, LWR, "world").encode(
+    generic = StampedEncoder(JointState, LWR, "world").encode(
         3, 4, {"position": q.tolist(), "velocity": (2 * q).tolist(), "effort": (3 * q).tolist()})
     assert generic == JointStateEncoder(LWR, "world").encode(3, 4, q, 2 * q, 3 * q)
 
 
 def test_saip_state_encoder_refuses_values_it_cannot_write() -> None:
-    encoder = SaipStateEncoder(message_class({**PREFIX, "a": "double", "b": "sequence<double>",
+    encoder = StampedEncoder(message_class({**PREFIX, "a": "double", "b": "sequence<double>",
                                               "p": "geometry_msgs/Point"}), ("j", "k"))
     good = {"a": 1.0, "b": [1.0, 2.0], "p": (0.0, 0.0, 0.0)}
     for bad, reason in (({**good, "b": [1.0]}, "b: 1 values, not 2"),

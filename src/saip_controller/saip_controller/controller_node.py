@@ -38,7 +38,7 @@ from saip_common.cdr import (
     CdrError,
     JointStateDecoder,
     JointStateView,
-    SaipStateEncoder,
+    StampedEncoder,
     TorqueCommandEncoder,
 )
 from saip_common.hot_loop import CYCLE_QOS, PUBLISH_QOS, GcPacer, HotSubscription, run_cycle_node
@@ -97,7 +97,7 @@ class SaipControllerNode(Node):
                         HotSubscription(self, JointState, "joint_states", CYCLE_QOS, raw=True))
         self._state_decoder = JointStateDecoder(self._model.joint_names)
         self._command_encoder = TorqueCommandEncoder(self._model.joint_names)
-        self._state_encoder = SaipStateEncoder(SaipState, self._model.joint_names, BASE_FRAME)
+        self._state_encoder = StampedEncoder(SaipState, self._model.joint_names, BASE_FRAME)
         self.create_subscription(PoseStamped, "~/target_pose", self._on_pose, SETPOINT_QOS)
         self.create_subscription(
             JointTrajectory, "~/target_joints", self._on_joints, SETPOINT_QOS

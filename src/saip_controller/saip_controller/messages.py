@@ -198,7 +198,7 @@ def pose_trajectory_plan(msg: Path, centre: np.ndarray, radius: float) -> PoseTr
 
 def state_values(out: SaipOutput) -> dict[str, Field]:
     """One step's fields of ~/state (saip_msgs/SaipState, SI units) by name, for
-    `saip_common.cdr.SaipStateEncoder`: all but header and name (fixed), target_pose
+    `saip_common.cdr.StampedEncoder`: all but header and name (fixed), target_pose
     (converted once per target) and compute_time (known after the step), which the node adds.
     Nested messages are flat, in their fields' order."""
     # The core reports the spring wrench [m; f] in tool coordinates; the message is in the base.

@@ -15,7 +15,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from saip_common.cdr import SaipStateEncoder
+from saip_common.cdr import StampedEncoder
 from saip_controller.core import (
     RobotModel,
     SaipController,
@@ -180,7 +180,7 @@ def state_bytes(model: RobotModel, out: SaipOutput, H_d0: np.ndarray, compute_ti
     """~/state as the node publishes it, stamped (12, 345)."""
     fields = {**state_values(out), "target_pose": pose_values(H_d0),
               "compute_time": compute_time}
-    return SaipStateEncoder(SaipState, model.joint_names, "base").encode(12, 345, fields)
+    return StampedEncoder(SaipState, model.joint_names, "base").encode(12, 345, fields)
 
 
 def filled_state(model: RobotModel, out: SaipOutput, params: SaipParameters, H_d0: np.ndarray,

@@ -259,7 +259,11 @@ def _run_once(scenario: Scenario, out_dir: Path, clock_mode: str,
         # (Lockstep: after, so that every run's bag starts alike, from state 1.)
         recorder = procs.start("recorder", record) if clock_mode == "realtime" else None
         status = client.collect(LinkStatus, "/lwr_sim/link_status")
-        tool = client.newest(PoseStamped, "/lwr_sim/tool_pose")
+        # Real time: a pose event keeps the tool's orientation from this topic. (Lockstep:
+        # from the controller's ~/state of the cycle, which the runner reads anyway; a reader
+        # more of a topic the simulator publishes every cycle would cost each cycle.)
+        tool = (client.newest(PoseStamped, "/lwr_sim/tool_pose") if clock_mode == "realtime"
+                else None)
         loop, control = _start_loop(procs, client, clock_mode, args, direct)
         recorder = recorder or procs.start("recorder", record)
         for topic in scenario.record:
@@ -290,8 +294,8 @@ def _run_once(scenario: Scenario, out_dir: Path, clock_mode: str,
             wait_until(in_command, "the FRI link in command mode", COMMAND_MODE_WAIT_S)
         except WaitTimeoutError:
             raise LinkNotReadyError(status.snapshot()[-1:]) from None
-        if states is None and any(e.kind == "pose" and "quat_xyzw" not in e.data
-                                  for e in scenario.events):
+        if tool is not None and any(e.kind == "pose" and "quat_xyzw" not in e.data
+                                    for e in scenario.events):
             # a pose event keeps the tool's orientation, read from this topic: its reader
             # can match after the link is in command mode (CI: none 0.5 s after it)
             wait_until(lambda: len(tool) > 0, "the simulator's tool pose", TOOL_POSE_WAIT_S)
@@ -457,7 +461,7 @@ class _Driver:
     """Applies a scenario's events and references as simulated time passes."""
 
     def __init__(self, client: SystemClient, control: _SimControl, clock: Collector | Newest,
-                 states: Newest | None, tool: Newest, lockstep: bool) -> None:
+                 states: Newest | None, tool: Newest | None, lockstep: bool) -> None:
         self.client = client
         self.clock = clock  # stamped messages of the simulator: simulated time
         self.states = states
@@ -598,14 +602,14 @@ def reference_trajectory(ref: Reference) -> JointTrajectory:
 
 
 def _current_quat(states: Newest | None,
-                  tool: Newest) -> tuple[float, float, float, float]:
+                  tool: Newest | None) -> tuple[float, float, float, float]:
     """The tool's orientation now: a pose event without one keeps it. From the controller's
-    ~/state (lockstep), or from the simulator's tool pose."""
+    ~/state (lockstep), or from the simulator's tool pose (real time)."""
     recent = states.snapshot() if states is not None else []
     if recent:
         o = max(recent, key=header_ns).tool_pose.orientation
     else:
-        poses = tool.snapshot()
+        poses = tool.snapshot() if tool is not None else []
         if not poses:
             raise HarnessCallError("no tool pose received: cannot keep the tool's orientation")
         o = max(poses, key=header_ns).pose.orientation

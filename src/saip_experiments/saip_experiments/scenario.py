@@ -166,8 +166,6 @@ def _event(source: str, i: int, raw: object) -> Event:
     if kind == "push":
         _vector(source, f"{where}.push.force", data.get("force"), 3)
         _number(source, f"{where}.push.duration", data.get("duration"), positive=True)
-    if kind == "set":  # a change through the parameter service, as `ros2 param set` makes it
-        _parameter_change(source, f"{where}.set", data)
     return Event(_number(source, f"{where}.t", raw["t"]), kind, dict(data),
                  str(raw.get("label", "")))
 
@@ -208,16 +206,25 @@ def _node_parameters(source: str, section: str, values: Mapping[str, Any]) -> No
             raise ScenarioError(source, f"{section}.{problem.name}", problem.reason) from None
 
 
-def _parameter_change(source: str, where: str, changes: Mapping[str, Any]) -> None:
-    """A ``set`` event: parameters of the controller's SAIP set that may change at run time."""
-    for name in changes:
-        if not any(spec.name == name for spec in CONTROLLER_SCHEMA.specs):
-            raise ScenarioError(source, f"{where}.{name}",
-                                "not a run-time parameter of the controller")
-    try:
-        CONTROLLER_SCHEMA.with_changes(CONTROLLER_SCHEMA.params_cls(), changes)
-    except ParameterError as problem:
-        raise ScenarioError(source, f"{where}.{problem.name}", problem.reason) from None
+def _parameter_changes(source: str, controller: Mapping[str, Any],
+                       events: list[tuple[int, Event]]) -> None:
+    """The ``set`` events, in time order from the scenario's own controller parameters, as the
+    parameter service takes them (as ``ros2 param set`` would): each a change of the SAIP
+    set that may change at run time, valid with the changes before it."""
+    names = {spec.name for spec in CONTROLLER_SCHEMA.specs}
+    applied = CONTROLLER_SCHEMA.from_mapping({k: v for k, v in controller.items() if k in names})
+    for i, event in events:
+        if event.kind != "set":
+            continue
+        where = f"events[{i}].set"
+        for name in event.data:
+            if name not in names:
+                raise ScenarioError(source, f"{where}.{name}",
+                                    "not a run-time parameter of the controller")
+        try:
+            applied = CONTROLLER_SCHEMA.with_changes(applied, event.data)
+        except ParameterError as problem:
+            raise ScenarioError(source, f"{where}.{problem.name}", problem.reason) from None
 
 
 def _input_files(source: str, scenario: Scenario) -> None:
@@ -251,8 +258,10 @@ def _scenario(raw: Mapping[str, Any], source: str) -> Scenario:
         if not isinstance(raw.get(key) or {}, Mapping):
             raise ScenarioError(source, key, "must be a mapping of parameter: value")
         _node_parameters(source, key, raw.get(key) or {})
-    events = tuple(sorted((_event(source, i, e) for i, e in enumerate(raw.get("events") or [])),
-                          key=lambda e: e.t))
+    timed = sorted(((i, _event(source, i, e)) for i, e in enumerate(raw.get("events") or [])),
+                   key=lambda item: item[1].t)
+    _parameter_changes(source, raw.get("controller") or {}, timed)
+    events = tuple(event for _, event in timed)
     references = tuple(_reference(source, i, r) for i, r in enumerate(raw.get("references")
                                                                         or []))
     return Scenario(
