@@ -174,4 +174,7 @@ def test_the_background_executor_runs_below_the_cycle_idles_and_ends_at_shutdown
     assert got["kept"] == [10]  # the cycle and the DDS threads
     assert 9 in got["started"] and 10 not in got["started"]
     assert got["ended"] is True
-    assert got["idle_wakes"] <= 2  # idle, it waits: no timeout wakes it (polling: 10 a second)
+    # Idle, it waits: no timeout wakes it (polling would: 10 times in the second). The node's
+    # own graph events (its endpoints matched late, under load) may wake it a few times: 3 in
+    # one CI run's `colcon test`.
+    assert got["idle_wakes"] <= 5
