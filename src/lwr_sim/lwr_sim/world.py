@@ -503,8 +503,8 @@ class World:
         cycle (`advance` needs them for what it reports), identical as nothing they depend on
         changed since: the torque enters at the actuation stage, a push at the acceleration
         stage, both in mj_step2 (which then integrates, as mj_step; MuJoCo's split of mj_step
-        into mj_step1 and mj_step2). That half of mj_step was about a twentieth of the offline
-        runner's cycle (7 of 9 µs; docs/performance.md); every result stays bit for bit.
+        into mj_step1 and mj_step2). That half was 7 of mj_step's 9 µs here, and `advance`
+        is 4-5 µs shorter for it (docs/performance.md); every result stays bit for bit.
         Not with RK4, which mj_step2 does not integrate. mj_step1's checks of the positions and
         velocities (a reset, with a warning, of a state gone bad) are left out: a state gone
         bad shows in mj_step2's check of the accelerations, which resets it as mj_step does;

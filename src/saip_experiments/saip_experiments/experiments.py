@@ -42,6 +42,7 @@ from saip_experiments.scenario import Scenario, load_scenario, scenario_from_dic
 
 SCENARIOS = installed_share() / "config" / "experiments"
 OUT = Path("out") / "experiments"  # under the working directory
+OFFLINE_STUDIES = ("fig6_06_07", "fig6_02_cost")  # offline sweeps beside the experiments
 STATE = "/saip_controller/state"
 # Injury thresholds of (3.11)/(3.12), for scale (notes/lwr4plus-and-fri.md)
 HIP_NON_FRONTAL_W, HIP_FRONTAL_W = 10e3, 12e3
@@ -722,9 +723,6 @@ def _own_domain() -> None:
         os.environ["ROS_DOMAIN_ID"] = str(201 + os.getpid() % 31)
     apply_workspace_dds_defaults()
     print(f"experiments in ROS domain {os.environ['ROS_DOMAIN_ID']}")
-
-
-OFFLINE_STUDIES = ("fig6_06_07", "fig6_02_cost")  # offline sweeps beside the experiments
 
 
 def main(argv: Sequence[str] | None = None) -> int:
