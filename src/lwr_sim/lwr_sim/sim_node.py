@@ -138,7 +138,7 @@ class LwrSimNode(Node):
         self._state_encoder = JointStateEncoder(self._names, BASE_FRAME)
         self._command_decoder = TorqueCommandDecoder(self._names)
         # So do the observers' topics (a message object filled and published: 21 µs here, the
-        # bytes 2.5 and their encoding a few more); a lockstep run publishes them every cycle.
+        # bytes 2.5 and their encoding 0.8-1.3); a lockstep run publishes them every cycle.
         self._pose_encoder = StampedEncoder(PoseStamped, frame_id=BASE_FRAME)
         self._wrench_encoder = StampedEncoder(WrenchStamped, frame_id=BASE_FRAME)
         self._contact_encoder = StampedEncoder(ContactStatus, frame_id=BASE_FRAME)

@@ -258,10 +258,7 @@ def saip_states(draw: st.DrawFn) -> tuple[StampedEncoder, int, int, dict, SaipSt
     msg.header.stamp.sec, msg.header.stamp.nanosec = s, ns
     values: dict = {}
     for field, kind in list(SaipState.get_fields_and_field_types().items())[2:]:
-        if kind == "double":
-            values[field] = to_float(draw(double_bits))
-            setattr(msg, field, values[field])
-        elif kind == "sequence<double>":
+        if kind == "sequence<double>":
             bits = draw(st.lists(double_bits, min_size=n, max_size=n))
             values[field] = np.array(bits, np.uint64).view(np.float64).tolist()
             setattr(msg, field, array("d", np.array(bits, np.uint64).tobytes()))
@@ -269,16 +266,28 @@ def saip_states(draw: st.DrawFn) -> tuple[StampedEncoder, int, int, dict, SaipSt
             values[field] = draw(st.lists(st.booleans(), min_size=n, max_size=n))
             setattr(msg, field, values[field])
         else:
-            parts = leaves(getattr(msg, field))
-            values[field] = [to_float(draw(double_bits)) for _ in parts]
-            for (owner, attribute), value in zip(parts, values[field], strict=True):
-                setattr(owner, attribute, value)
+            values[field] = draw_fixed(draw, msg, field, kind)
     return StampedEncoder(SaipState, name, frame_id), s, ns, values, msg
 
 
-@SETTINGS
-@given(saip_states())
-def test_saip_state_encoder_writes_rclpys_bytes(case: tuple) -> None:
+def draw_fixed(draw: st.DrawFn, msg: object, field: str, kind: str) -> object:
+    """Any value of a fixed-size field (a uint32, a double of any bits, a nested message of
+    doubles, flat), set in ``msg``; the value as the encoder takes it."""
+    if kind == "uint32":
+        value = draw(st.integers(0, 2**32 - 1))
+    elif kind == "double":
+        value = to_float(draw(double_bits))
+    else:
+        parts = leaves(getattr(msg, field))
+        flat = [to_float(draw(double_bits)) for _ in parts]
+        for (owner, attribute), part in zip(parts, flat, strict=True):
+            setattr(owner, attribute, part)
+        return flat
+    setattr(msg, field, value)
+    return value
+
+
+def assert_rclpys_bytes(case: tuple) -> None:
     """Exactly the reference (padding zero, no slack), which is rclpy's outside the padding; and
     rclpy reads back every field, bit for bit."""
     encoder, s, ns, values, msg = case
@@ -287,7 +296,13 @@ def test_saip_state_encoder_writes_rclpys_bytes(case: tuple) -> None:
     assert len(theirs) >= len(ref) and outside(theirs, pads, len(ref)) == ref
     mine = encoder.encode(s, ns, values)
     assert mine == ref
-    assert reference_message(deserialize_message(mine, SaipState))[0] == ref
+    assert reference_message(deserialize_message(mine, type(msg)))[0] == ref
+
+
+@SETTINGS
+@given(saip_states())
+def test_saip_state_encoder_writes_rclpys_bytes(case: tuple) -> None:
+    assert_rclpys_bytes(case)
 
 
 OBSERVED = (PoseStamped, WrenchStamped, ContactStatus)  # the simulator's observers' topics
@@ -302,32 +317,15 @@ def observed_messages(draw: st.DrawFn) -> tuple[StampedEncoder, int, int, dict, 
     msg = msg_class()
     msg.header.frame_id = frame_id
     msg.header.stamp.sec, msg.header.stamp.nanosec = s, ns
-    values: dict = {}
-    for field, kind in list(msg_class.get_fields_and_field_types().items())[1:]:
-        if kind == "uint32":
-            values[field] = draw(st.integers(0, 2**32 - 1))
-            setattr(msg, field, values[field])
-        elif kind == "double":
-            values[field] = to_float(draw(double_bits))
-            setattr(msg, field, values[field])
-        else:
-            parts = leaves(getattr(msg, field))
-            values[field] = [to_float(draw(double_bits)) for _ in parts]
-            for (owner, attribute), value in zip(parts, values[field], strict=True):
-                setattr(owner, attribute, value)
+    values = {field: draw_fixed(draw, msg, field, kind)
+              for field, kind in list(msg_class.get_fields_and_field_types().items())[1:]}
     return StampedEncoder(msg_class, frame_id=frame_id), s, ns, values, msg
 
 
 @SETTINGS
 @given(observed_messages())
 def test_stamped_encoder_writes_rclpys_bytes_for_the_observers_topics(case: tuple) -> None:
-    encoder, s, ns, values, msg = case
-    ref, pads = reference_message(msg)
-    theirs = serialize_message(msg)
-    assert len(theirs) >= len(ref) and outside(theirs, pads, len(ref)) == ref
-    mine = encoder.encode(s, ns, values)
-    assert mine == ref
-    assert reference_message(deserialize_message(mine, type(msg)))[0] == ref
+    assert_rclpys_bytes(case)
 
 
 def test_a_message_with_joint_names_needs_them_and_one_without_refuses_them() -> None:
