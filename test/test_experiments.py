@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 from pathlib import Path
 
 import numpy as np
@@ -52,6 +53,25 @@ def test_the_tank_balance_of_an_offline_run_holds_to_rounding() -> None:
     scenario = load_scenario(REPO_ROOT / "config" / "experiments" / "fig6_05_tank_power.yaml")
     run = run_offline(scenario, on_progress=lambda _: None)
     assert tank_balance_error(run.series) <= 1e-9
+
+
+def test_an_offline_run_makes_no_cyclic_garbage_and_leaves_the_collector_as_it_was() -> None:
+    """What pausing the collector during a run relies on (`offline._collector_paused`): no
+    memory waits for a collection that does not come."""
+    scenario = scenario_from_dict({**STEP_AND_CHANGE, "duration": 0.5})
+    was_enabled = gc.isenabled()
+    try:
+        run_offline(scenario, on_progress=lambda _: None)  # what a first run imports and builds
+        gc.disable()
+        gc.collect()
+        run_offline(scenario, on_progress=lambda _: None)
+        assert not gc.isenabled()
+        assert gc.collect() == 0  # unreachable objects found
+        gc.enable()
+        run_offline(scenario, on_progress=lambda _: None)
+        assert gc.isenabled()
+    finally:
+        (gc.enable if was_enabled else gc.disable)()
 
 
 def test_a_check_records_value_limit_and_verdict() -> None:

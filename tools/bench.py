@@ -20,8 +20,9 @@ Runs one after the other, each in its own processes and ROS domain:
 3. ``inprocess``: world + SAIP step in one process, no middleware;
 4. ``baseline``: the naive rclpy ping/pong loop (tools.bench_loops);
 5. ``offline``: the demo scenario through the offline runner (`saip_experiments.offline`, what the
-   experiments' sweeps use): simulated seconds per wall second, of the second of two runs (as
-   a sweep's scenarios run) and of the first (which also loads the compiled step);
+   experiments' sweeps use): simulated seconds per wall second, the median of five runs after
+   a first (as a sweep's scenarios run), their best and worst, and the first's (which also
+   loads the compiled step);
 6. ``by_hand``: the README's "Running the nodes by hand", both nodes started at once from their
    parameter files, nothing else: when the link first enters COMMAND after the start, and how
    often it falls back to MONITOR (issue #12: within 2 s, then held). The system run above
@@ -46,6 +47,7 @@ import json
 import math
 import os
 import shutil
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -93,6 +95,7 @@ TARGETS = {"command_mode_fraction": 0.999, "state_rate_hz": 999.5, "late_fractio
 CLK_TCK = os.sysconf("SC_CLK_TCK")
 CYCLE_NS = 1_000_000
 BAG_TOPICS = ("/joint_states", "/torque_command", "/saip_controller/state")
+OFFLINE_RUNS = 5  # after the first (`run_offline_demo`)
 
 
 class ProcStats:
@@ -434,16 +437,21 @@ def run_baseline(out: Path, duration_s: float) -> dict[str, object]:
     return result
 
 
-def run_offline_demo() -> dict[str, object]:
-    """The demo scenario offline, in this process, twice: how much faster than real time a
-    sweep's scenarios run (the second), and the first, which also loads the compiled step and
-    warms the caches."""
+def run_offline_demo(runs: int = OFFLINE_RUNS) -> dict[str, object]:
+    """The demo scenario offline, in this process: a first run, which also loads the compiled
+    step and warms the caches, then ``runs`` more, as a sweep's scenarios run. Their median is
+    the figure: this VM's speed swings by tens of percent within a minute (the same tree gave
+    5.8-9.2x in one session), and the median of several runs moves less than any one."""
     scenario = load_scenario(ROOT / "config" / "demo.yaml")
-    first, run = (run_offline(scenario, on_progress=lambda _: None) for _ in range(2))
+    first, *warm = (run_offline(scenario, on_progress=lambda _: None).wall_time_s
+                    for _ in range(1 + runs))
+    median = statistics.median(warm)
     return {"scenario": "config/demo.yaml", "simulated_s": scenario.duration,
-            "wall_s": run.wall_time_s, "real_time_factor": scenario.duration / run.wall_time_s,
-            "first_run_wall_s": first.wall_time_s,
-            "first_run_real_time_factor": scenario.duration / first.wall_time_s}
+            "runs": runs, "wall_s": median, "real_time_factor": scenario.duration / median,
+            "best_real_time_factor": scenario.duration / min(warm),
+            "worst_real_time_factor": scenario.duration / max(warm),
+            "first_run_wall_s": first,
+            "first_run_real_time_factor": scenario.duration / first}
 
 
 def plot(out: Path) -> None:

@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 
 from lwr_sim.sim_parameters import SimParameters
 from saip_common.fri_protocol import FriQuality as Quality  # friComm.h's FRI_QUALITY
-from saip_common.percentiles import nearest_rank
+from saip_common.percentiles import nearest_rank_sorted
 from saip_common.values import all_finite
 
 
@@ -212,8 +212,9 @@ class LatencyWindow:
         variance_ns2 = (n * self._square_ns - self._sum_ns * self._sum_ns) / (n * n)
         return self._sum_ns / n * 1e-9, math.sqrt(max(variance_ns2, 0.0)) * 1e-9
 
-    def finite_latencies(self) -> NDArray[np.float64]:
-        return np.array([v for v in self.latency if not math.isnan(v)])
+    def sorted_latencies(self) -> list[float]:
+        """The window's latencies [s] in ascending order, NaN left out."""
+        return sorted([v for v in self.latency if not math.isnan(v)])
 
 
 class FriLink:
@@ -363,10 +364,9 @@ class FriLink:
 
     def status(self) -> LinkStatus:
         """Statistics of the last ``quality_window`` cycles and the running counters."""
-        latencies = self._window.finite_latencies()
-        if latencies.size:
-            p50, p99 = nearest_rank(latencies, (50.0, 99.0))
-            lat_max = float(latencies.max())
+        latencies = self._window.sorted_latencies()
+        if latencies:
+            p50, p99, lat_max = nearest_rank_sorted(latencies, (50.0, 99.0, 100.0))
         else:
             p50 = p99 = lat_max = math.inf
         lat_mean, jitter = self._window.mean_and_jitter()

@@ -155,6 +155,18 @@ def test_quality_follows_injected_latency(latency_fraction: float, expected: Qua
     assert status.jitter == pytest.approx(0.0, abs=1e-12)
 
 
+def test_status_gives_the_windows_latency_percentiles() -> None:
+    """p50, p99 and max of the last window's answered latencies (numpy's inverted-CDF
+    percentile: the nearest rank); missed cycles have none."""
+    latencies = np.random.default_rng(3).uniform(0.05, 0.9, 300) * T
+    driver = Driver()
+    driver.run(300, lambda c: None if c % 7 == 0 else float(latencies[c]))
+    window = [latencies[c] for c in range(200, 300) if c % 7]
+    status = driver.link.status()
+    assert [status.latency_p50, status.latency_p99, status.latency_max] == pytest.approx(
+        list(np.percentile(window, [50, 99, 100], method="inverted_cdf")), rel=1e-12)
+
+
 @pytest.mark.parametrize(
     ("miss_every", "expected"),
     [(1000, Quality.PERFECT), (25, Quality.OK), (10, Quality.BAD), (3, Quality.UNACCEPTABLE)],

@@ -8,7 +8,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from saip_common.percentiles import nearest_rank
+from saip_common.percentiles import nearest_rank, nearest_rank_sorted
 
 WINDOWS = arrays(np.float64, st.integers(1, 300),
                  elements=st.floats(-1e3, 1e3, allow_nan=False))
@@ -35,6 +35,15 @@ def test_it_is_numpys_inverted_cdf_percentile(values: np.ndarray) -> None:
     assert nearest_rank(values, percents) == pytest.approx(list(expected), abs=0.0)
 
 
+@given(WINDOWS, PERCENTS)
+def test_a_sorted_list_gives_the_same_percentiles(values: np.ndarray,
+                                                  percents: list[float]) -> None:
+    assert nearest_rank_sorted(sorted(values.tolist()), percents) == nearest_rank(values,
+                                                                                  percents)
+
+
 def test_an_empty_window_is_refused() -> None:
     with pytest.raises(ValueError, match="no values"):
         nearest_rank(np.zeros(0), [50.0])
+    with pytest.raises(ValueError, match="no values"):
+        nearest_rank_sorted([], [50.0])
