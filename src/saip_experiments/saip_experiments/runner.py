@@ -39,6 +39,7 @@ import signal
 import socket
 import sys
 import time
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -84,10 +85,14 @@ DELIVERY_WAIT_S = 0.2
 # POLL_S until it stopped there.
 POLL_S = 0.001
 ANSWER_WAIT_S = 5.0
-# Lockstep ends with the simulator paused; the recorder gets this long for the tail in flight
-# before it is stopped: a sample lost in transport is repaired by the writer's next heartbeat
-# (Fast DDS: every 3 s), and a reliable reader delivers nothing after it until then.
-RECORDER_CATCH_UP_S = 3.5
+# Lockstep ends with the simulator paused and the last state's answer in (`_Driver._reach`);
+# the recorder then takes what is still in flight, until nothing came for 0.3 s, and the bag
+# must hold every cycle's message of each loop topic it records, else the run is run again
+# (`_stop_recording`). A sample lost in transport would wait for the writer's next heartbeat
+# (Fast DDS: every 3 s): the runner used to wait 3.5 s for that at the end of every run, from
+# when the shared-memory ports held 512 messages; with 8192 (config/fastdds.xml) no run of
+# `make experiments` and `make test` needed it (docs/performance.md).
+LOOP_TOPICS = ("/joint_states", "/torque_command", f"{CONTROLLER}/state")
 # A service response sent before the client's response reader is matched is lost (the
 # request was served): the first call to the simulator is repeated until answered.
 CONNECT_ATTEMPTS, CONNECT_TIMEOUT_S = 6, 5.0
@@ -303,7 +308,7 @@ def _run_once(scenario: Scenario, out_dir: Path, clock_mode: str,
                     f"{scenario.duration:g} s")
         event_cycles = driver.run(scenario, on_progress)
         _stop_recording(recorder, control if driver.lockstep else None, bag,
-                        round(scenario.duration / PERIOD_S))
+                        round(scenario.duration / PERIOD_S), scenario.record)
         _end_loop(loop, driver.lockstep)
     return RunResult(scenario, out_dir, bag, clock_mode, time.monotonic() - started,
                      event_cycles, {p.name: p.log_path for p in procs.processes}, loop_record,
@@ -401,22 +406,25 @@ def recorder_node(recorder: RosProcess) -> str:
 
 
 def _stop_recording(recorder: RosProcess, control: _SimControl | None, bag: Path,
-                    last_cycle: int) -> None:
-    """Stop the recorder (SIGINT: the bag is finalized). Lockstep (``control``): first pause
-    the simulator and let the tail in flight arrive, and afterwards check that the bag holds
-    the joint state of every cycle up to the end, else the run is refused (a later reader
-    would silently see a shorter run)."""
+                    last_cycle: int, recorded: tuple[str, ...]) -> None:
+    """Stop the recorder (SIGINT: it writes what is in flight, then finalizes the bag).
+    Lockstep (``control``): first make sure the simulator is paused (it paused itself at the
+    end), and afterwards check that the bag holds each cycle's message of every loop topic
+    recorded (`LOOP_TOPICS`), else the run is refused as disturbed (a later reader would
+    silently see a shorter run)."""
     if control is not None:  # nothing new while the recorder writes what is in flight
         control.pause(True)
-        time.sleep(RECORDER_CATCH_UP_S)
     recorder.send(signal.SIGINT)
     recorder.wait(timeout_s=60.0)
     if control is None:
         return
-    count = sum(1 for _ in Bag(bag).messages(["/joint_states"]))
-    if count != last_cycle:  # states 1..last_cycle: state 0 goes out before anyone listens
-        raise RunDisturbedError(f"{bag}: {count} joint states recorded, {last_cycle} "
-                                "published: the recorder missed some")
+    expected = [topic for topic in LOOP_TOPICS if topic in recorded]
+    counts = Counter(message.topic for message in Bag(bag).messages(expected))
+    # states 1..last_cycle, each answered: state 0 goes out before anyone listens
+    short = {topic: counts[topic] for topic in expected if counts[topic] != last_cycle}
+    if short:
+        raise RunDisturbedError(f"{bag}: of {last_cycle} cycles, {short} recorded: the "
+                                "recorder missed some")
 
 
 class _SimControl:
