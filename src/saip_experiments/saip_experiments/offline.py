@@ -90,17 +90,17 @@ class _Table:
             column[k] = value
         self.rows = max(self.rows, k + 1)
 
-    def put_columns(self, rows: slice, t: np.ndarray, columns: dict[str, Any]) -> None:
-        """Consecutive ``rows`` at times ``t`` at once: one column (a row each) per field."""
-        self.t[rows] = t
+    def put_columns(self, ks: np.ndarray, t: np.ndarray, columns: dict[str, Any]) -> None:
+        """Rows ``ks`` at times ``t`` at once: one column (a row per k) for each field."""
+        self.t[ks] = t
         for name, column in columns.items():
             values = np.asarray(column, dtype=float)
             full = self.fields.get(name)
             if full is None:
                 full = np.full((self.n, *values.shape[1:]), np.nan)
                 self.fields[name] = full
-            full[rows] = values
-        self.rows = max(self.rows, rows.stop)
+            full[ks] = values
+        self.rows = max(self.rows, int(ks[-1]) + 1)
 
     def series(self) -> Series:
         keep = np.isfinite(self.t[: self.rows])
@@ -184,6 +184,24 @@ def _timeline(scenario: Scenario, cycle_s: float) -> dict[int, list[tuple[str, A
     return at
 
 
+@contextmanager
+def _collector_paused() -> Iterator[None]:
+    """Python's cyclic garbage collector off during a run, as it was before after it.
+
+    Why: a run makes no cyclic garbage (``gc.collect()`` after a run with the collector off
+    finds none; tested), but its rows, kept for a pass, survive into the oldest generation and
+    set off full collections, each a walk over every object of the process: 70-100 ms, 6-8 %
+    of the demo's run, in some runs (``gc.callbacks``). The nodes pace theirs (`GcPacer`)."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+
+
+@_collector_paused()
 def run_offline(scenario: Scenario, first_answer_cycle: int = 0,
                 on_progress: Callable[[str], None] = print) -> OfflineRun:
     """Run one scenario offline (module docstring); the series start at cycle 0."""
@@ -212,59 +230,41 @@ def run_offline(scenario: Scenario, first_answer_cycle: int = 0,
     result = world.reset()
     sim = SimCycle(world, world.params, result)
     link = sim.link
-    with _collector_paused():  # (its docstring)
-        for k in range(n_cycles):
-            if len(world_rows) >= ROWS_PER_PASS:
-                _record(tables, world_rows, controller_rows)
-            t = k * cycle_s
-            items = timeline.get(k, [])
-            if k > 0:
-                for kind, item in items:  # the world changes while the simulator is paused
-                    if kind == "event" and item.kind == "push":
-                        world.apply_push(item.data["link"], [*item.data["force"], 0.0, 0.0, 0.0],
-                                         item.data["duration"])
-                    elif kind == "event" and item.kind == "phantom":
-                        world.set_phantom_pose(Pose(xyz=tuple(item.data["xyz"])))
-                sim.close((k - 1) * cycle_s)
-                result = world.observe()
-            stamp = sim.state_sent(t)
-            world_rows.append((k, t, result))
-            if k % status_every == 0:
-                s = link.status()
-                tables["/lwr_sim/link_status"].put(k, t, {
-                    "mode": int(s.mode), "quality": int(s.quality),
-                    "latency_p50": _finite(s.latency_p50), "latency_p99": _finite(s.latency_p99),
-                    "latency_max": _finite(s.latency_max), "total_misses": s.total_misses})
-            applied += [(item.label or item.kind, k) for kind, item in items
-                        if kind == "event" and k > 0]
-            if k < first_answer_cycle:
-                continue
-            ctl.deliver(items)
-            out, target = ctl.on_state(result.q, result.qd, stamp[0] * NS_PER_S + stamp[1], t)
-            link.on_command(stamp, out.tau_applied, t)
-            controller_rows.append((k, t, out, target.H_d0))
+    for k in range(n_cycles):
+        if len(world_rows) >= ROWS_PER_PASS:
+            _record(tables, world_rows, controller_rows)
+        t = k * cycle_s
+        items = timeline.get(k, [])
+        if k > 0:
+            for kind, item in items:  # the world changes while the simulator is paused
+                if kind == "event" and item.kind == "push":
+                    world.apply_push(item.data["link"], [*item.data["force"], 0.0, 0.0, 0.0],
+                                     item.data["duration"])
+                elif kind == "event" and item.kind == "phantom":
+                    world.set_phantom_pose(Pose(xyz=tuple(item.data["xyz"])))
+            sim.close((k - 1) * cycle_s)
+            result = world.observe()
+        stamp = sim.state_sent(t)
+        world_rows.append((k, t, result))
+        if k % status_every == 0:
+            s = link.status()
+            tables["/lwr_sim/link_status"].put(k, t, {
+                "mode": int(s.mode), "quality": int(s.quality),
+                "latency_p50": _finite(s.latency_p50), "latency_p99": _finite(s.latency_p99),
+                "latency_max": _finite(s.latency_max), "total_misses": s.total_misses})
+        applied += [(item.label or item.kind, k) for kind, item in items
+                    if kind == "event" and k > 0]
+        if k < first_answer_cycle:
+            continue
+        ctl.deliver(items)
+        out, target = ctl.on_state(result.q, result.qd, stamp[0] * NS_PER_S + stamp[1], t)
+        link.on_command(stamp, out.tau_applied, t)
+        controller_rows.append((k, t, out, target.H_d0))
     _record(tables, world_rows, controller_rows)
     on_progress(f"[{scenario.name}] offline: {scenario.duration:g} s simulated in "
                 f"{time.monotonic() - started:.1f} s")
     series = {name: table.series() for name, table in tables.items() if table.rows}
     return OfflineRun(scenario, series, time.monotonic() - started, applied)
-
-
-@contextmanager
-def _collector_paused() -> Iterator[None]:
-    """Python's cyclic garbage collector off for a run's cycles, as it was before after them.
-
-    Why: a run makes no cyclic garbage (``gc.collect()`` after a run with the collector off
-    finds none; tested), but its rows, kept for a pass, survive into the oldest generation and
-    set off full collections, each a walk over every object of the process: 70-100 ms, 6-8 %
-    of the demo's run, in some runs (``gc.callbacks``). The nodes pace theirs (`GcPacer`)."""
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if enabled:
-            gc.enable()
 
 
 def _finite(value: float) -> float:
@@ -282,15 +282,6 @@ def _record(tables: dict[str, _Table], world_rows: list[tuple[int, float, StepRe
         controller_rows.clear()
 
 
-def _consecutive(cycles: tuple[int, ...]) -> slice:
-    """A pass's cycles as a slice: a pass records every cycle from its first on, and a slice
-    writes a column in a fraction of an index array's time."""
-    span = slice(cycles[0], cycles[-1] + 1)
-    if len(cycles) != span.stop - span.start:
-        raise RuntimeError(f"cycles {cycles[0]}..{cycles[-1]} of a pass are not consecutive")
-    return span
-
-
 def _axes(prefix: str, values: np.ndarray, axes: str = _AXES) -> dict[str, np.ndarray]:
     """Columns ``prefix.x`` ... of rows of vectors, as the bag flattens a vector message."""
     return {f"{prefix}.{a}": values[:, i] for i, a in enumerate(axes)}
@@ -298,24 +289,24 @@ def _axes(prefix: str, values: np.ndarray, axes: str = _AXES) -> dict[str, np.nd
 
 def _record_world(tables: dict[str, _Table], rows: list[tuple[int, float, StepResult]]
                   ) -> None:
-    cycles, t_, results = zip(*rows, strict=True)
-    span, t = _consecutive(cycles), np.array(t_)
+    ks_, t_, results = zip(*rows, strict=True)
+    ks, t = np.array(ks_), np.array(t_)
     by_field = dict(zip(StepResult._fields, zip(*results, strict=True), strict=True))
 
     def column(name: str) -> np.ndarray:
         return np.array(by_field[name], dtype=float)
 
-    tables["/joint_states"].put_columns(span, t, {
+    tables["/joint_states"].put_columns(ks, t, {
         "position": column("q"), "velocity": column("qd"), "effort": column("tau_msr")})
-    tables["/lwr_sim/tool_pose"].put_columns(span, t, {
+    tables["/lwr_sim/tool_pose"].put_columns(ks, t, {
         **_axes("pose.position", column("tool_position")),
         **_axes("pose.orientation", column("tool_quat_wxyz"), "wxyz")})
     link_sum = column("link_wrenches").sum(axis=1)  # over the links, as the node sums them
     for topic, wrench in (("/lwr_sim/contact_wrench", link_sum),
                           ("/lwr_sim/phantom_wrench", column("phantom_wrench"))):
-        tables[topic].put_columns(span, t, {**_axes("wrench.force", wrench[:, :3]),
+        tables[topic].put_columns(ks, t, {**_axes("wrench.force", wrench[:, :3]),
                                           **_axes("wrench.torque", wrench[:, 3:])})
-    tables["/lwr_sim/contact_status"].put_columns(span, t, {
+    tables["/lwr_sim/contact_status"].put_columns(ks, t, {
         "robot_contacts": column("robot_contacts"), "phantom_power": column("phantom_power"),
         "phantom_energy": column("phantom_energy"),
         **_axes("phantom_displacement", column("phantom_displacement"))})
@@ -323,8 +314,8 @@ def _record_world(tables: dict[str, _Table], rows: list[tuple[int, float, StepRe
 
 def _record_controller(tables: dict[str, _Table],
                        rows: list[tuple[int, float, SaipOutput, np.ndarray]]) -> None:
-    cycles, t_, outs, targets = zip(*rows, strict=True)
-    span, t = _consecutive(cycles), np.array(t_)
+    ks_, t_, outs, targets = zip(*rows, strict=True)
+    ks, t = np.array(ks_), np.array(t_)
     by_field = dict(zip(SaipOutput._fields, zip(*outs, strict=True), strict=True))
 
     def column(name: str) -> np.ndarray:
@@ -341,13 +332,13 @@ def _record_controller(tables: dict[str, _Table],
         return {f"{prefix}.{name}": table[:, i] for i, name in enumerate(_POSE_FIELDS)}
 
     tau_applied = column("tau_applied")
-    tables["/torque_command"].put_columns(span, t, {"effort": tau_applied})
+    tables["/torque_command"].put_columns(ks, t, {"effort": tau_applied})
     fields = ("e_max", "p_max", "energy_kinetic", "energy_potential",
               "energy_potential_initial", "energy_total", "stiffness_scale",
               "feedforward_scale", "damping_scale", "power_scale", "power_manipulator",
               "power_manipulator_desired", "power_gravity", "tank_energy", "tank_depleted",
               "tau_desired", "tau_tank", "tau_gravity", "torque_saturated")
-    tables["/saip_controller/state"].put_columns(span, t, {
+    tables["/saip_controller/state"].put_columns(ks, t, {
         **{name: column(name) for name in fields}, "tau_applied": tau_applied,
         "position_error": column("error_translational"),
         "orientation_error": column("error_rotational"), "compute_time": np.zeros(len(rows)),
