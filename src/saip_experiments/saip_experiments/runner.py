@@ -90,8 +90,8 @@ ANSWER_WAIT_S = 5.0
 # must hold every cycle's message of each loop topic it records, else the run is run again
 # (`_stop_recording`). A sample lost in transport would wait for the writer's next heartbeat
 # (Fast DDS: every 3 s): the runner used to wait 3.5 s for that at the end of every run, from
-# when the shared-memory ports held 512 messages; with 8192 (config/fastdds.xml) no run of
-# `make experiments` and `make test` needed it (docs/performance.md).
+# when the shared-memory ports held 512 messages; with 8192 (config/fastdds.xml) none of the
+# lockstep runs of `make experiments` was disturbed without it (docs/performance.md).
 LOOP_TOPICS = ("/joint_states", "/torque_command", f"{CONTROLLER}/state")
 # A service response sent before the client's response reader is matched is lost (the
 # request was served): the first call to the simulator is repeated until answered.
