@@ -66,7 +66,12 @@ def test_an_offline_run_makes_no_cyclic_garbage_and_leaves_the_collector_as_it_w
         gc.collect()
         run_offline(scenario, on_progress=lambda _: None)
         assert not gc.isenabled()
-        assert gc.collect() == 0  # unreachable objects found
+        gc.set_debug(gc.DEBUG_SAVEALL)  # what a collection finds stays in gc.garbage
+        found = gc.collect()  # unreachable objects
+        kinds = sorted({type(o).__name__ for o in gc.garbage})
+        gc.set_debug(0)
+        gc.garbage.clear()
+        assert found == 0, f"cyclic garbage of a run: {found} objects, of types {kinds}"
         gc.enable()
         run_offline(scenario, on_progress=lambda _: None)
         assert gc.isenabled()
