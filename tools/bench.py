@@ -87,11 +87,13 @@ CIRCLE_RADIUS_M = 0.05
 CIRCLE_PERIOD_S = 10.0
 SETPOINT_PERIOD_S = 0.1
 # The targets of the real-time loop (issue #12): absolute, and relative to the floor run in
-# the same bench; the CPU of the three processes together, in % of one CPU.
+# the same bench; the CPU of the three processes together, in % of one CPU. And the offline
+# runner's speed (issue #14): simulated seconds per wall second on the demo scenario.
 TARGETS = {"command_mode_fraction": 0.999, "state_rate_hz": 999.5, "late_fraction": 0.002,
            "latency_p50_us": 250.0, "latency_p99_us": 700.0, "floor_ratio": 2.5,
            "cpu_percent_total": 100.0, "rss_growth_mb": 5.0,
-           "by_hand_command_after_start_s": 2.0, "by_hand_drops": 0}
+           "by_hand_command_after_start_s": 2.0, "by_hand_drops": 0,
+           "offline_real_time_factor": 10.0}
 CLK_TCK = os.sysconf("SC_CLK_TCK")
 CYCLE_NS = 1_000_000
 BAG_TOPICS = ("/joint_states", "/torque_command", "/saip_controller/state")
@@ -478,7 +480,8 @@ def plot(out: Path) -> None:
 
 
 def verdict(result: dict) -> dict[str, bool]:
-    """Which targets this run met (the floor ones only when the floor ran beside it)."""
+    """Which targets this run met (the floor's, the by-hand start's and the offline runner's
+    only when they ran beside it)."""
     t, lat = TARGETS, result["latency_us"]
     met = {
         "reached_command_mode": bool(result["reached_command_mode"]),
@@ -505,6 +508,9 @@ def verdict(result: dict) -> dict[str, bool]:
                                             by_hand["command_after_start_s"]
                                             <= t["by_hand_command_after_start_s"])
         met["by_hand_held"] = by_hand["drops"] == t["by_hand_drops"]
+    if "offline" in result:
+        met["offline_real_time_factor"] = (result["offline"]["real_time_factor"]
+                                           >= t["offline_real_time_factor"])
     return met
 
 
