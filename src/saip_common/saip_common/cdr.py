@@ -117,9 +117,14 @@ def _names_section(names: Sequence[str]) -> tuple[bytes, int]:
     return bytes(data), int.from_bytes(mask, "little")
 
 
+def _header(frame_id: str) -> bytes:
+    """The encapsulation header, a zero stamp and frame_id: a std_msgs/Header's bytes."""
+    return HEADER + bytes(8) + _string(frame_id)
+
+
 def _prefix(frame_id: str, names: Sequence[str]) -> bytes:
     """Header, a zero stamp, frame_id and the names: everything before the first sequence."""
-    head = HEADER + bytes(8) + _string(frame_id)
+    head = _header(frame_id)
     return head + bytes(_pad(len(head), 4)) + _names_section(names)[0]
 
 
@@ -420,8 +425,8 @@ class StampedEncoder:
             raise TypeError(f"{msg_class.__name__} does not start with {prefix}"
                             + (" alone: give the names" if names is None else ""))
         fields = fields[len(prefix):]
-        head = HEADER + bytes(8) + _string(frame_id)
-        self._buf = bytearray(_prefix(frame_id, self.names) if names is not None else head)
+        self._buf = bytearray(_prefix(frame_id, self.names) if names is not None
+                              else _header(frame_id))
         at, fmt, plan = len(self._buf), ["<"], []
 
         def put(code: str, count: int = 1) -> None:
