@@ -39,7 +39,8 @@ LIST_KINDS = {  # sros2 policy.xsd: element -> (item element, its rule attribute
     'services': ('service', {'reply', 'request'}),
     'actions': ('action', {'call', 'execute'}),
 }
-SETPOINTS = ('/saip_controller/target_pose', '/saip_controller/target_joints')
+SETPOINTS = ('/saip_controller/target_pose', '/saip_controller/target_joints',
+             '/saip_controller/target_path')
 
 
 # --- discovery on this host --------------------------------------------------------------
@@ -241,45 +242,55 @@ def policy() -> list[Grant]:
 
 
 def test_the_policy_follows_the_sros2_schema(policy: list[Grant]) -> None:
-    assert {g.enclave for g in policy} == {'/saip/lwr_sim', '/saip/saip_controller',
-                                           '/saip/operator', '/saip/monitor'}
+    assert {g.enclave for g in policy} == {'/saip/lwr_sim', '/saip/lwr_fri',
+                                           '/saip/saip_controller', '/saip/operator',
+                                           '/saip/monitor'}
 
 
 def test_only_the_controller_may_command_torques(policy: list[Grant]) -> None:
     assert allowed(policy, 'topics', 'publish', '/torque_command') == {'/saip/saip_controller'}
     assert allowed(policy, 'topics', 'subscribe', '/torque_command') == {
-        '/saip/lwr_sim', '/saip/monitor'}
+        '/saip/lwr_sim', '/saip/lwr_fri', '/saip/monitor'}
 
 
 def test_only_the_operator_may_send_setpoints(policy: list[Grant]) -> None:
     for topic in SETPOINTS:
         assert allowed(policy, 'topics', 'publish', topic) == {'/saip/operator'}, topic
         assert allowed(policy, 'topics', 'subscribe', topic) == {'/saip/saip_controller'}
-    # and only the operator may change the controller's parameters (E_max, P_max, ...)
-    assert allowed(policy, 'services', 'request', '/saip_controller/set_parameters') == {
-        '/saip/operator'}
+    # and only the operator may change the controller's parameters (E_max, P_max, ...) or
+    # refill its tanks
+    for service in ('/saip_controller/set_parameters', '/saip_controller/reset_tanks'):
+        assert allowed(policy, 'services', 'request', service) == {'/saip/operator'}, service
+    assert allowed(policy, 'services', 'reply', '/saip_controller/reset_tanks') == {
+        '/saip/saip_controller'}
 
 
-@pytest.mark.parametrize(('topic', 'publisher', 'subscriber'), [
-    ('/joint_states', '/saip/lwr_sim', '/saip/saip_controller'),
-    ('/torque_command', '/saip/saip_controller', '/saip/lwr_sim'),
-    ('/clock', '/saip/lwr_sim', '/saip/saip_controller'),
-    ('/diagnostics', '/saip/saip_controller', '/saip/monitor'),
-    ('/saip_controller/state', '/saip/saip_controller', '/saip/monitor'),
-    ('/lwr_sim/link_status', '/saip/lwr_sim', '/saip/operator'),
+SIM, FRI, CTRL = '/saip/lwr_sim', '/saip/lwr_fri', '/saip/saip_controller'
+
+
+@pytest.mark.parametrize(('topic', 'publishers', 'subscriber'), [
+    # the arm's state: from the simulator, the FRI bridge, or the controller as FRI's remote
+    # side (link:=fri_udp, for observers)
+    ('/joint_states', {SIM, FRI, CTRL}, CTRL),
+    ('/torque_command', {CTRL}, SIM),
+    ('/torque_command', {CTRL}, FRI),
+    ('/clock', {SIM}, CTRL),
+    ('/diagnostics', {CTRL, FRI}, '/saip/monitor'),
+    ('/saip_controller/state', {CTRL}, '/saip/monitor'),
+    ('/lwr_sim/link_status', {SIM, FRI, CTRL}, '/saip/operator'),
+    ('/lwr_sim/krc/joint_states', {SIM}, '/saip/monitor'),
 ])
 def test_the_loop_and_its_monitoring_are_granted(
-    policy: list[Grant], topic: str, publisher: str, subscriber: str
+    policy: list[Grant], topic: str, publishers: set[str], subscriber: str
 ) -> None:
-    assert allowed(policy, 'topics', 'publish', topic) == {publisher}
+    assert allowed(policy, 'topics', 'publish', topic) == publishers
     assert subscriber in allowed(policy, 'topics', 'subscribe', topic)
 
 
 def test_every_node_may_serve_its_standard_services(policy: list[Grant]) -> None:
     """A Jazzy node creates its parameter and type-description services; under enforcement
     a missing grant fails its creation."""
-    for enclave, node in (('/saip/lwr_sim', 'lwr_sim'), ('/saip/saip_controller',
-                                                         'saip_controller'),
+    for enclave, node in ((SIM, 'lwr_sim'), (FRI, 'lwr_fri'), (CTRL, 'saip_controller'),
                           ('/saip/operator', '_ros2cli_123'), ('/saip/monitor', 'recorder')):
         for service in ('get_parameters', 'set_parameters', 'get_type_description'):
             assert enclave in allowed(policy, 'services', 'reply', f'/{node}/{service}')

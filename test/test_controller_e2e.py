@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from std_srvs.srv import Trigger
 
 from saip_common.stamps import header_ns
 from saip_experiments.bags import Bag
@@ -26,12 +27,13 @@ from support.e2e import (
     CONTROLLER,
     System,
     assert_torques_safe,
+    diagnostic_values,
     quat,
     running_system,
     settled,
     xyz,
 )
-from support.rosproc import ProcessGroup, isolate_this_process
+from support.rosproc import ProcessGroup, isolate_this_process, wait_until
 
 FAR_TARGET = (-0.45, 0.6, 0.45)  # about 1 m from the start pose (0.37, 0, 0.51)
 
@@ -98,6 +100,19 @@ def test_a_depleted_tank_isolates_its_joint(system: System) -> None:
     assert power.max() <= 1e-9, f"a depleted tank delivered {power.max()} W"
     assert min(s.tank_energy[0] for s in states) > -1e-3
     assert max(abs(s.tau_tank[1]) for s in depleted) > 0.1  # the other joints still work
+
+    # An operator's refill (~/reset_tanks): every tank back at tank_energy_initial at one cycle
+    initial = [0.06, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0]
+    count = len(system.states)
+    response = system.client.call(Trigger, f"{CONTROLLER}/reset_tanks", Trigger.Request())
+    assert response.success, response.message
+    sleep_sim(system.states, 0.2)
+    after = system.states.snapshot()[count:]
+    assert min(s.tank_energy[1] for s in after) < 2.0 - 1e-6  # used again since
+    assert any(list(s.tank_energy) == initial for s in after), "no state shows the refill"
+    wait_until(lambda: diagnostic_values(system.diagnostics.snapshot()[-1],
+                                         "energy tanks")[2]["refills"] == "1",
+               "the refill counted in /diagnostics", 30.0)
 
 
 def test_the_bag_of_a_run_holds_every_message(system: System, tmp_path: Path) -> None:

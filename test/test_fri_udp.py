@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import socket
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -73,15 +74,17 @@ class FakeKrc:
         time.sleep(ANSWER_TIMEOUT_S + 0.5)
         return seq
 
-    def cycle(self, seq: int, t: float, effort: list[float]) -> bytes | None:
-        """One valid measurement; the joint state it gives is answered with ``effort``; the
-        datagram lwr_fri then sends back (None if none within its answer timeout)."""
+    def cycle(self, seq: int, t: float, effort: list[float],
+              names: Sequence[str] = JOINT_NAMES) -> bytes | None:
+        """One valid measurement; the joint state it gives is answered with ``effort`` for
+        ``names``; the datagram lwr_fri then sends back (None if none within its answer
+        timeout)."""
         count = len(self.joints)
         self.send(measurement(seq, t, Q + 0.001 * seq))
         wait_until(lambda: len(self.joints) > count, f"the joint state of seq {seq}", 30.0)
         state = self.joints.snapshot()[-1]
         assert state.header.stamp.nanosec == round(t * 1e9) % 1_000_000_000
-        cmd = TorqueCommand(name=list(JOINT_NAMES), effort=effort)
+        cmd = TorqueCommand(name=list(names), effort=effort)
         cmd.header.stamp = state.header.stamp
         self.client.publish(TorqueCommand, "/torque_command", cmd)
         return self.answer(ANSWER_TIMEOUT_S + 1.0)
@@ -110,12 +113,29 @@ def wait_for_counts(diagnostics: Collector, expected: dict[str, str],
     return latest_counts(diagnostics, node)
 
 
+def commands_are_matched_by_name(krc: FakeKrc, diagnostics: Collector, k: int,
+                                 effort: list[float]) -> None:
+    """As lwr_sim and the controller match joints (saip_common.joint_order): a command in
+    reverse order reaches the KRC in its own order; one with a joint named twice does not.
+    ``k``: the next sequence number; uses two."""
+    before = latest_counts(diagnostics, "lwr_fri")
+    raw = krc.cycle(k, k * 0.001, effort[::-1], names=JOINT_NAMES[::-1])
+    assert raw is not None
+    assert np.array_equal(fri.decode_cmd(raw)["cmd"]["addJntTrq"], np.float32(effort))
+    assert krc.cycle(k + 1, (k + 1) * 0.001, effort,
+                     names=[*JOINT_NAMES[:6], JOINT_NAMES[0]]) is None
+    wait_for_counts(diagnostics, {"rejected": str(int(before["rejected"]) + 1),
+                                  "answered": str(int(before["answered"]) + 1),
+                                  "accepted": str(k + 1)})
+
+
 def backlog_is_published_in_order(node: RosProcess, krc: FakeKrc, diagnostics: Collector,
                                   k: int, effort: list[float]) -> None:
     """A backlog (here: queued while lwr_fri waits out its answer timeout): every measurement
     published, in stamp order; the newest answered. ``k``: the next sequence number."""
     assert node.running()
-    superseded = int(latest_counts(diagnostics, "lwr_fri")["superseded"])
+    before = latest_counts(diagnostics, "lwr_fri")
+    superseded, answered = int(before["superseded"]), int(before["answered"])
     count = len(krc.joints)
     krc.send(measurement(k, k * 0.001))
     wait_until(lambda: len(krc.joints) > count, "the unanswered measurement's state", 30.0)
@@ -130,8 +150,8 @@ def backlog_is_published_in_order(node: RosProcess, krc: FakeKrc, diagnostics: C
     krc.client.publish(TorqueCommand, "/torque_command", cmd)
     raw = krc.answer(ANSWER_TIMEOUT_S + 1.0)
     assert raw is not None and int(fri.decode_cmd(raw)["head"]["reflSeqCount"]) == k + 2
-    wait_for_counts(diagnostics, {"superseded": str(superseded + 1), "answered": "5",
-                                  "accepted": str(k + 2)})
+    wait_for_counts(diagnostics, {"superseded": str(superseded + 1),
+                                  "answered": str(answered + 1), "accepted": str(k + 2)})
 
 
 def test_lwr_fri_answers_its_krc_and_refuses_every_hostile_datagram(tmp_path: Path) -> None:
@@ -196,12 +216,14 @@ def test_lwr_fri_answers_its_krc_and_refuses_every_hostile_datagram(tmp_path: Pa
         counts = wait_for_counts(diagnostics, expected)
         # the kernel may drop part of a burst when the socket buffer is full: that is UDP
         assert 50 < int(counts["foreign_sender"]) <= 101
-        backlog_is_published_in_order(node, krc, diagnostics, k + 3, effort)
+        commands_are_matched_by_name(krc, diagnostics, k + 3, effort)
+        backlog_is_published_in_order(node, krc, diagnostics, k + 5, effort)
         log = node.output()
-        for reason in ("wrong_size", "wrong_datagram_id", "not_finite", "repeated_sequence",
-                       "old_sequence", "bad_timestamp", "foreign_sender"):
-            assert f"refused ({reason})" in log
-        assert "torque command rejected (not finite)" in log
+        for logged in (*(f"refused ({reason})" for reason in (
+                "wrong_size", "wrong_datagram_id", "not_finite", "repeated_sequence",
+                "old_sequence", "bad_timestamp", "foreign_sender")),
+                "torque command rejected (not finite)", "torque command rejected (joint names ["):
+            assert logged in log, logged
         foreign.close()
         krc.sock.close()
 

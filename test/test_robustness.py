@@ -149,7 +149,7 @@ def test_reordered_joint_names_are_matched_by_name(robot: FakeRobot) -> None:
     assert list(command.name) == list(JOINT_NAMES)  # answered in the model's order
     assert np.abs(command.effort).max() < 1e-6  # read by position it would pull hard
     assert xyz(state.tool_pose) == pytest.approx(xyz(held.tool_pose), abs=1e-12)
-    assert robot.inputs().get("refused_state_names") == str(robot.refused["state_names"])
+    assert robot.inputs().get("refused_state_names", "0") == str(robot.refused["state_names"])
 
 
 def test_out_of_order_stamps_are_refused_and_a_jump_holds_the_pose(robot: FakeRobot) -> None:

@@ -105,5 +105,5 @@ def test_bad_numbers_are_refused_before_anything_is_sent(
         system: System, tool: str, args: list[str], reason: str) -> None:
     before = setpoints_received(system)
     code, _out, err = ros2_run(tool, *args)
-    assert code in (1, 2) and reason in err, (code, err)
+    assert code == 2 and reason in err, (code, err)  # argparse's exit status, as a bad option
     assert setpoints_received(system) == before

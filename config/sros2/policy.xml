@@ -4,8 +4,10 @@
   system ROS 2 Jazzy whose Fast DDS has DDS-Security (the PyPI wheels' does not). One enclave
   per process kind; DDS grants per enclave, so a process holds exactly the rights below:
 
-    /saip/lwr_sim          the simulator (or the FRI bridge of a real arm)
-    /saip/saip_controller  the controller: the ONLY publisher of /torque_command
+    /saip/lwr_sim          the simulator
+    /saip/lwr_fri          the FRI bridge to a KRC (a real arm, or the simulator as KRC)
+    /saip/saip_controller  the controller: the ONLY publisher of /torque_command (with
+                           link:=fri_udp it also publishes joint_states and the link status)
     /saip/operator         the operator's tools: the ONLY publisher of setpoints, and the
                            parameter and simulator services' client
     /saip/monitor          read-only tools: the recorder, ros2 topic echo / hz
@@ -22,6 +24,8 @@
             <topic>joint_states</topic>
             <topic>clock</topic>
             <topic>~link_status</topic>
+            <topic>~krc/joint_states</topic>
+            <topic>~krc/link_status</topic>
             <topic>~tool_pose</topic>
             <topic>~contact_wrench</topic>
             <topic>~phantom_wrench</topic>
@@ -51,11 +55,40 @@
       </profiles>
     </enclave>
 
+    <enclave path="/saip/lwr_fri">
+      <profiles>
+        <profile ns="/" node="lwr_fri">
+          <topics publish="ALLOW">
+            <topic>joint_states</topic>
+            <topic>/lwr_sim/link_status</topic>
+            <topic>diagnostics</topic>
+            <topic>rosout</topic>
+            <topic>parameter_events</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>torque_command</topic>
+            <topic>parameter_events</topic>
+          </topics>
+          <services reply="ALLOW">
+            <service>~describe_parameters</service>
+            <service>~get_parameter_types</service>
+            <service>~get_parameters</service>
+            <service>~list_parameters</service>
+            <service>~set_parameters</service>
+            <service>~set_parameters_atomically</service>
+            <service>~get_type_description</service>
+          </services>
+        </profile>
+      </profiles>
+    </enclave>
+
     <enclave path="/saip/saip_controller">
       <profiles>
         <profile ns="/" node="saip_controller">
           <topics publish="ALLOW">
             <topic>torque_command</topic>
+            <topic>joint_states</topic>
+            <topic>/lwr_sim/link_status</topic>
             <topic>~state</topic>
             <topic>diagnostics</topic>
             <topic>rosout</topic>
@@ -66,9 +99,11 @@
             <topic>clock</topic>
             <topic>~target_pose</topic>
             <topic>~target_joints</topic>
+            <topic>~target_path</topic>
             <topic>parameter_events</topic>
           </topics>
           <services reply="ALLOW">
+            <service>~reset_tanks</service>
             <service>~describe_parameters</service>
             <service>~get_parameter_types</service>
             <service>~get_parameters</service>
@@ -87,6 +122,7 @@
           <topics publish="ALLOW">
             <topic>/saip_controller/target_pose</topic>
             <topic>/saip_controller/target_joints</topic>
+            <topic>/saip_controller/target_path</topic>
             <topic>rosout</topic>
             <topic>parameter_events</topic>
           </topics>
@@ -97,6 +133,7 @@
             <topic>/saip_controller/state</topic>
             <topic>/lwr_sim/link_status</topic>
             <topic>/lwr_sim/tool_pose</topic>
+            <topic>rosout</topic>
             <topic>parameter_events</topic>
           </topics>
           <services request="ALLOW">
@@ -104,6 +141,7 @@
             <service>/saip_controller/get_parameters</service>
             <service>/saip_controller/list_parameters</service>
             <service>/saip_controller/set_parameters</service>
+            <service>/saip_controller/reset_tanks</service>
             <service>/lwr_sim/describe_parameters</service>
             <service>/lwr_sim/get_parameters</service>
             <service>/lwr_sim/list_parameters</service>
@@ -142,6 +180,8 @@
             <topic>/lwr_sim/contact_wrench</topic>
             <topic>/lwr_sim/phantom_wrench</topic>
             <topic>/lwr_sim/contact_status</topic>
+            <topic>/lwr_sim/krc/joint_states</topic>
+            <topic>/lwr_sim/krc/link_status</topic>
             <topic>parameter_events</topic>
           </topics>
           <topics publish="ALLOW">

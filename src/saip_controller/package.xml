@@ -19,6 +19,7 @@
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
   <exec_depend>saip_msgs</exec_depend>
   <exec_depend>saip_common</exec_depend>
   <!-- The robot model: the one URDF, joint and frame names, drive armature. -->

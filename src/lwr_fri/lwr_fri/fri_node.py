@@ -35,6 +35,7 @@ from lwr_fri.parameters import SCHEMA, FriParameters
 from lwr_fri.remote import Measurement
 from saip_common.cdr import CdrError, JointStateEncoder, TorqueCommandDecoder
 from saip_common.hot_loop import CYCLE_QOS, PUBLISH_QOS, GcPacer, HotSubscription, run_cycle_node
+from saip_common.joint_order import JointNamesError, JointOrder
 from saip_common.ros import ParameterBinding
 from saip_common.stamps import NS_PER_S, stamp_ns
 from saip_msgs.msg import LinkStatus, TorqueCommand
@@ -61,6 +62,7 @@ class LwrFriNode(Node):
                                          raw=True)
         self._encoder = JointStateEncoder(JOINT_NAMES, BASE_FRAME)
         self._decoder = TorqueCommandDecoder(JOINT_NAMES)
+        self._order = JointOrder(JOINT_NAMES)
         self._answers = dict.fromkeys(("unanswered", "consecutive_unanswered", "late",
                                        "duplicates", "unknown_stamps", "rejected"), 0)
         self._answered_stamp = -1
@@ -155,13 +157,17 @@ class LwrFriNode(Node):
                 a["late"] += 1  # it answers a measurement already given up on
             elif stamp > wanted_ns:
                 a["unknown_stamps"] += 1
-            elif msg.name != JOINT_NAMES or len(msg.effort) != len(JOINT_NAMES):
-                self._reject(f"names {list(msg.name)}, {len(msg.effort)} efforts")
-            elif not np.all(np.isfinite(msg.effort)):
-                self._reject("not finite")
             else:
+                try:
+                    tau = self._order.values(msg.name, msg.effort)
+                except JointNamesError as exc:
+                    self._reject(str(exc))
+                    continue
+                if not np.all(np.isfinite(tau)):
+                    self._reject("not finite")
+                    continue
                 self._answered_stamp = stamp
-                return msg.effort
+                return tau
 
     def _reject(self, reason: str) -> None:
         self._answers["rejected"] += 1

@@ -115,6 +115,11 @@ class Command(NamedTuple):
     tau: Array | None
     reason: str | None
 
+    @classmethod
+    def rejected(cls, reason: str) -> Command:
+        """A command that is not applied, with the reason the link counts and logs."""
+        return cls(stamp=None, tau=None, reason=reason)
+
 
 class KrcUdpLink:
     """The KRC's socket: sends the measurement of each cycle, takes the remote side's answers."""
@@ -198,14 +203,14 @@ class KrcUdpLink:
         try:
             cmd = fri.read_cmd(raw)
         except DatagramError as exc:
-            return Command(None, None, str(exc))
+            return Command.rejected(str(exc))
         if CmdFlags.JNTTRQ not in cmd.cmd_flags:
-            return Command(None, None, f"cmdFlags 0x{int(cmd.cmd_flags):04x} without JNTTRQ")
+            return Command.rejected(f"cmdFlags 0x{int(cmd.cmd_flags):04x} without JNTTRQ")
         if CmdFlags.JNTSTIFF in cmd.cmd_flags and cmd.jnt_stiffness.any():
-            return Command(None, None, "jntStiffness must be 0: the simulated KRC does pure "
-                           "torque control (joint impedance with zero stiffness)")
+            return Command.rejected("jntStiffness must be 0: the simulated KRC does pure "
+                                    "torque control (joint impedance with zero stiffness)")
         self._last_refl = cmd.send_seq
-        return Command(self._stamps.get(cmd.refl_seq), cmd.add_jnt_trq, None)
+        return Command(stamp=self._stamps.get(cmd.refl_seq), tau=cmd.add_jnt_trq, reason=None)
 
 
 def _address(name: str, host: str, port: int) -> tuple[str, int]:

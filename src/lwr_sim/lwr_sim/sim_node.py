@@ -73,9 +73,9 @@ from saip_common.cdr import (
     JointStateEncoder,
     StampedEncoder,
     TorqueCommandDecoder,
-    TorqueCommandView,
 )
 from saip_common.hot_loop import CYCLE_QOS, PUBLISH_QOS, GcPacer, HotSubscription, run_cycle_node
+from saip_common.joint_order import JointNamesError, JointOrder
 from saip_common.ros import ParameterBinding
 from saip_msgs.msg import ContactStatus, LinkStatus, TorqueCommand
 from saip_msgs.srv import ApplyPush, SetPhantomPose
@@ -94,7 +94,7 @@ class LwrSimNode(Node):
         scene = load_scene(p.scene_file) if p.scene_file else Scene()
         self._world = World(p, scene)
         self._names = tuple(self._world.joint_names)
-        self._index = {name: i for i, name in enumerate(self._names)}
+        self._order = JointOrder(self._names)
         self._nan_command = np.full(len(self._names), np.nan)
         self.lockstep = p.clock_mode == "lockstep"
         self._lock = threading.Lock()  # FriLink and World: cycle thread vs service callbacks
@@ -422,25 +422,12 @@ class LwrSimNode(Node):
         try:
             msg = self._command_decoder.decode(raw)
         except CdrError as exc:
-            return Command(None, None, f"not a TorqueCommand: {exc}")
-        tau = self._reorder(msg)
-        if tau is None:
-            return Command(None, None, f"names {list(msg.name)}, {len(msg.effort)} efforts")
-        return Command((msg.sec, msg.nanosec), tau, None)
-
-    def _reorder(self, msg: TorqueCommandView) -> np.ndarray | None:
-        """Efforts in this robot's joint order, matched by name; None if they don't match."""
-        if msg.name == self._names and len(msg.effort) == len(self._names):
-            return msg.effort  # the usual case: the controller answers in this order
-        if len(msg.name) != len(self._names) or len(msg.effort) != len(msg.name):
-            return None
-        tau = self._nan_command.copy()  # a joint named twice leaves another NaN: rejected
-        for name, effort in zip(msg.name, msg.effort, strict=True):
-            i = self._index.get(name)
-            if i is None:
-                return None
-            tau[i] = effort
-        return tau
+            return Command.rejected(f"not a TorqueCommand: {exc}")
+        try:
+            tau = self._order.values(msg.name, msg.effort)
+        except JointNamesError as exc:
+            return Command.rejected(str(exc))
+        return Command(stamp=(msg.sec, msg.nanosec), tau=tau, reason=None)
 
     # --- services (executor thread) --------------------------------------------------------
 

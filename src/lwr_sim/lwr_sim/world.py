@@ -437,6 +437,8 @@ class World:
         """Move the phantom's anchor to ``pose`` (base frame) and put it there at rest."""
         if self._phantom < 0:
             raise WorldError("the scene has no phantom")
+        if not all(math.isfinite(v) for v in pose.xyz):
+            raise WorldError(f"phantom position {tuple(pose.xyz)!r} m must be 3 finite numbers")
         self.model.body_pos[self._phantom] = pose.xyz
         self.model.body_quat[self._phantom] = pose.quat_wxyz()
         self.data.qpos[self._phantom_qadr] = 0.0

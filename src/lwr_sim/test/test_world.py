@@ -232,6 +232,16 @@ def _world_with_phantom_ahead() -> World:
     return world
 
 
+def test_a_phantom_position_that_is_not_finite_is_refused_and_moves_nothing() -> None:
+    world = _world_with_phantom_ahead()
+    bodies = world.model.body_pos.copy()
+    for bad in ((float("nan"), 0.0, 0.5), (0.5, float("inf"), 0.5)):
+        with pytest.raises(WorldError, match="finite"):
+            world.set_phantom_pose(Pose(xyz=bad))
+    np.testing.assert_array_equal(world.model.body_pos, bodies)
+    assert np.all(np.isfinite(world.step(ZERO).q))
+
+
 def _push_tool_forward(world: World, steps: int, force_n: float = 40.0) -> list[StepResult]:
     """Cartesian force at the tool toward +x (the phantom), tau = J^T F."""
     m, d = world.model, world.data

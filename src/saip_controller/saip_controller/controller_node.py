@@ -30,6 +30,7 @@ from nav_msgs.msg import Path as PathMsg
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from lwr_description import BASE_FRAME, urdf_path
@@ -42,6 +43,7 @@ from saip_common.cdr import (
     TorqueCommandEncoder,
 )
 from saip_common.hot_loop import CYCLE_QOS, PUBLISH_QOS, GcPacer, HotSubscription, run_cycle_node
+from saip_common.joint_order import JointOrder
 from saip_common.ros import ParameterBinding
 from saip_common.stamps import NS_PER_S, stamp_ns
 from saip_controller.core import SCHEMA, RobotModel, SaipParameters, SaipTarget
@@ -51,7 +53,6 @@ from saip_controller.diagnostics import REPORT_SCHEMA, LoopStatistics
 from saip_controller.fri_link import FriRemoteLink
 from saip_controller.link import LINK_SCHEMA, require_gravity_by_robot
 from saip_controller.messages import (
-    JointOrder,
     RejectedInputError,
     check_reachable,
     joint_state_arrays,
@@ -107,6 +108,7 @@ class SaipControllerNode(Node):
         # the callbacks (executor thread) go into its inbox. Built last: it loads the compiled
         # step (0.6 s, `core.compiled_step`) while discovery matches the endpoints above.
         self._cycle = StateCycle(self._model, p)
+        self.create_service(Trigger, "~/reset_tanks", self._on_reset_tanks)
         self.get_logger().info(
             f"SAIP controller on {urdf.name}: E_max {p.e_max} J, P_max {p.p_max} W, "
             f"gravity by the {p.gravity_compensation.value}, tanks "
@@ -272,6 +274,17 @@ class SaipControllerNode(Node):
             self._set_target(pose_trajectory_plan(msg, *self._reach))
         except RejectedInputError as exc:
             self._refuse(exc)
+
+    def _on_reset_tanks(self, _request: Trigger.Request, response: Trigger.Response
+                        ) -> Trigger.Response:
+        """An operator's refill, at the next cycle: it adds up to Σ tank_energy_initial to
+        what the controller may deliver, so it is a service call, never a side effect."""
+        self._cycle.request_tank_reset()
+        self._stats.tank_refills += 1
+        initial = list(self._params.current.tank_energy_initial)
+        response.success, response.message = True, f"tanks refill to {initial} J at the next cycle"
+        self.get_logger().info(f"tank refill requested: {initial} J")
+        return response
 
     def _set_target(self, plan: Plan) -> None:
         self._stats.setpoints += 1

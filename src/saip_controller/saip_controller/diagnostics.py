@@ -74,6 +74,7 @@ class LoopStatistics:
     setpoints_published_at_last_report: int = 0
     last_sequence: dict[str, int] = field(default_factory=dict)
     parameter_changes: int = 0  # accepted parameter set requests since start
+    tank_refills: int = 0  # ~/reset_tanks calls since start (each adds energy: an operator's)
     state_restarts: int = 0  # joint-state sessions after the first (resumed or jumped stamps)
 
     def cycle(self, out: SaipOutput, compute_s: float) -> None:
@@ -177,7 +178,8 @@ class LoopStatistics:
 
     def _tanks(self) -> DiagnosticStatus:
         values: dict[str, object] = {
-            f"tank_{i + 1}_j": f"{h:.4f}" for i, h in enumerate(self.tank_energy)
+            **{f"tank_{i + 1}_j": f"{h:.4f}" for i, h in enumerate(self.tank_energy)},
+            "refills": self.tank_refills,
         }
         depleted = [i + 1 for i, d in enumerate(self.tank_depleted) if d]
         if depleted:

@@ -22,6 +22,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from lwr_description import BASE_FRAME
 from saip_common.cdr import Field, JointStateView
+from saip_common.joint_order import JointNamesError, JointOrder
 from saip_common.values import all_finite
 from saip_controller.core import JointLimits, SaipOutput
 from saip_controller.core.trajectory import (
@@ -42,26 +43,12 @@ class RejectedInputError(ValueError):
         self.kind = kind
 
 
-class JointOrder:
-    """Maps a message's joint names onto the model's order; cached per name list."""
-
-    def __init__(self, model_names: Sequence[str]) -> None:
-        self.names = tuple(model_names)
-        self._cache: dict[tuple[str, ...], np.ndarray | None] = {self.names: None}
-
-    def index(self, names: Sequence[str], kind: str) -> np.ndarray | None:
-        """Positions in the message of each model joint, None if it is in model order (the
-        usual case: nothing to reorder); RejectedInputError if the sets differ."""
-        key = tuple(names)
-        try:
-            return self._cache[key]
-        except KeyError:
-            pass
-        if sorted(key) != sorted(self.names) or len(set(key)) != len(key):
-            raise RejectedInputError(kind, f"joint names {list(key)} are not {list(self.names)}")
-        order = np.array([key.index(name) for name in self.names])
-        self._cache[key] = order
-        return order
+def joint_index(order: JointOrder, names: Sequence[str], kind: str) -> np.ndarray | None:
+    """`JointOrder.index`, a mismatch refused as ``kind``."""
+    try:
+        return order.index(names)
+    except JointNamesError as exc:
+        raise RejectedInputError(kind, str(exc)) from None
 
 
 def joint_state_arrays(msg: JointState | JointStateView, order: JointOrder
@@ -73,7 +60,7 @@ def joint_state_arrays(msg: JointState | JointStateView, order: JointOrder
             "state_malformed",
             f"{n} names but {len(msg.position)} positions, {len(msg.velocity)} velocities",
         )
-    index = order.index(msg.name, "state_names")
+    index = joint_index(order, msg.name, "state_names")
     q = np.asarray(msg.position, dtype=float)
     qd = np.asarray(msg.velocity, dtype=float)
     if index is not None:
@@ -147,7 +134,7 @@ def joint_trajectory_plan(msg: JointTrajectory, order: JointOrder, limits: Joint
     finite values, increasing times, the URDF's position range and velocity limits)."""
     if not msg.points:
         raise RejectedInputError("setpoint_malformed", "trajectory has no points")
-    index = order.index(msg.joint_names, "setpoint_names")
+    index = joint_index(order, msg.joint_names, "setpoint_names")
     n = len(msg.joint_names)
 
     def ordered(values: Sequence[float], label: str, i: int) -> np.ndarray | list[float]:

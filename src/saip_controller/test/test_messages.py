@@ -16,6 +16,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from saip_common.cdr import StampedEncoder
+from saip_common.joint_order import JointOrder
 from saip_controller.core import (
     RobotModel,
     SaipController,
@@ -26,7 +27,6 @@ from saip_controller.core import (
 )
 from saip_controller.core.robot_model import JointLimits
 from saip_controller.messages import (
-    JointOrder,
     RejectedInputError,
     check_reachable,
     homogeneous_to_pose,

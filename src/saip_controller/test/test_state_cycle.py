@@ -1,6 +1,6 @@
 """The per-state rules shared by the node and the offline runner (`core.state_cycle`): where a
 stamp falls in the stream, the held pose of a new session, the parameter swap at the cycle
-boundary, and setpoints taken in arrival order."""
+boundary, an operator's tank refill, and setpoints taken in arrival order."""
 
 from __future__ import annotations
 
@@ -87,6 +87,19 @@ def test_a_parameter_change_takes_effect_at_the_next_step(cycle: StateCycle) -> 
     assert step(cycle, MS, 0.001).output.e_max == SaipParameters().e_max
     assert step(cycle, 2 * MS, 0.002, parameters=lowered).output.e_max == lowered.e_max
     assert cycle.applied is lowered
+
+
+def test_a_tank_refill_applies_at_the_next_step_with_the_initial_energies_applied_then(
+    cycle: StateCycle,
+) -> None:
+    step(cycle, 0, 0.0)
+    capped = dataclasses.replace(cycle.applied, tank_energy_max=(1.0,) * N,
+                                 tank_energy_initial=(0.5,) * N)
+    # a lowered capacity dissipates the energy above it; a new initial energy waits for a refill
+    np.testing.assert_array_equal(step(cycle, MS, 0.001, parameters=capped).output.tank_energy,
+                                  np.full(N, 1.0))
+    cycle.request_tank_reset()
+    np.testing.assert_array_equal(step(cycle, 2 * MS, 0.002).output.tank_energy, np.full(N, 0.5))
 
 
 def test_setpoints_are_taken_in_arrival_order_and_a_new_session_keeps_them(

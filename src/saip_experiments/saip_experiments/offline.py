@@ -42,11 +42,11 @@ from lwr_description import urdf_path
 from lwr_sim.scene import Pose
 from lwr_sim.sim_cycle import SimCycle
 from lwr_sim.world import StepResult
+from saip_common.joint_order import JointOrder
 from saip_common.stamps import NS_PER_S
 from saip_controller.core import RobotModel, SaipOutput, SaipParameters, SaipTarget, apply_changes
 from saip_controller.core.state_cycle import StateCycle
 from saip_controller.messages import (
-    JointOrder,
     homogeneous_to_pose,
     joint_trajectory_plan,
     pose_to_homogeneous,

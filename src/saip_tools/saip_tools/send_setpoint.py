@@ -206,6 +206,11 @@ def send_pose_main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--quat", type=finite_number, nargs=4, metavar=("QX", "QY", "QZ", "QW"),
                         help="orientation (scaled to unit norm; default: the tool's now)")
     args = parser.parse_args(_without_ros_args(argv))
+    if args.quat is not None:
+        try:
+            args.quat = unit_quaternion(args.quat)
+        except SetpointError as err:
+            parser.error(f"--quat: {err}")
 
     def action(sender: Sender) -> str:
         xyz = (args.x, args.y, args.z)

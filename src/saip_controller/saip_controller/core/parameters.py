@@ -92,7 +92,8 @@ class SaipParameters:
     tanks_enabled: bool = param(
         True, _B, "", "Route every active torque through the energy tanks (4.9).")
     tank_energy_initial: tuple[float, ...] = _joints(
-        (2.0,) * N_JOINTS, "J", "Energy H_i of each tank at start and on reset.", minimum=0.0)
+        (2.0,) * N_JOINTS, "J", "Energy H_i of each tank at start and on ~/reset_tanks.",
+        minimum=0.0)
     tank_energy_max: tuple[float, ...] = _joints(
         (5.0,) * N_JOINTS, "J", "Capacity of each tank; power flowing into a full tank is "
         "dissipated.", minimum=0.0, minimum_exclusive=True, maximum=E_MAX_CEILING)

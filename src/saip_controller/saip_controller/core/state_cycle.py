@@ -3,8 +3,9 @@
 Why one class: the node (`saip_controller.controller_node`) and the offline runner
 (`saip_experiments.offline`) must give the same torques for the same states. They used to hold two
 copies of these rules, which drifted. What is here: the stamp and session rules, the
-parameter swap at the cycle boundary, and the target choice (setpoints in arrival order, held
-pose on a new session). What is not: decoding, message checks, publishing, logging.
+parameter swap at the cycle boundary, the target choice (setpoints in arrival order, held
+pose on a new session) and an operator's tank refill. What is not: decoding, message checks,
+publishing, logging.
 """
 
 from __future__ import annotations
@@ -53,8 +54,9 @@ class CycleResult(NamedTuple):
 class StateCycle:
     """`SaipController` behind the rules that decide what each state is stepped with.
 
-    ``submit`` may be called from another thread than ``session`` and ``step`` (the node's
-    setpoint callbacks): the inbox is a deque, whose append and popleft are atomic.
+    ``submit`` and ``request_tank_reset`` may be called from another thread than ``session``
+    and ``step`` (the node's callbacks): the inbox is a deque, whose append and popleft are
+    atomic, and the refill a flag.
     """
 
     def __init__(self, model: RobotModel, parameters: SaipParameters) -> None:
@@ -65,6 +67,7 @@ class StateCycle:
         self._inbox: deque[Plan] = deque()
         self._last_stamp_ns: int | None = None
         self.last_state_time: float | None = None  # [s], of the last stepped state
+        self._tank_reset_requested = False
 
     @property
     def setpoints_waiting(self) -> bool:
@@ -74,6 +77,11 @@ class StateCycle:
     def submit(self, plan: Plan) -> None:
         """An accepted setpoint; it takes effect at the next step, in arrival order."""
         self._inbox.append(plan)
+
+    def request_tank_reset(self) -> None:
+        """Refill every tank to ``tank_energy_initial`` at the next step's boundary, as a
+        parameter change applies: never in the middle of a step."""
+        self._tank_reset_requested = True
 
     def session(self, stamp_ns: int, now: float, state_timeout: float) -> Session:
         """Place a state's stamp [ns], received at ``now`` [s], in the stream (`Session`)."""
@@ -93,6 +101,9 @@ class StateCycle:
         if parameters is not self.applied:  # a change takes effect at this cycle boundary
             self.controller.set_parameters(parameters)
             self.applied = parameters
+        if self._tank_reset_requested:  # after the swap: the new initial energies apply
+            self._tank_reset_requested = False
+            self.controller.reset_tanks()
         if not session.continuous:
             # First state, a new session, or the robot's clock jumped: book no command the
             # robot never got, and hold the pose found now instead of pulling towards an old
