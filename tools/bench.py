@@ -100,6 +100,14 @@ BAG_TOPICS = ("/joint_states", "/torque_command", "/saip_controller/state")
 OFFLINE_RUNS = 5  # after the first (`run_offline_demo`)
 
 
+def cpu_and_rss(pid: int) -> tuple[float, float]:
+    """User + system CPU time [s] of a process (all its threads) and its RSS [MB], from /proc."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    cpu_s = (int(fields[11]) + int(fields[12])) / CLK_TCK  # utime + stime
+    rss_mb = int(fields[21]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+    return cpu_s, rss_mb
+
+
 class ProcStats:
     """CPU share [%] and RSS [MB] of processes (each with its whole session), once a second."""
 
@@ -120,13 +128,6 @@ class ProcStats:
                     pids.append(int(entry.name))
         return pids
 
-    @staticmethod
-    def _read(pid: int) -> tuple[float, float]:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-        cpu_s = (int(fields[11]) + int(fields[12])) / CLK_TCK  # utime + stime
-        rss_mb = int(fields[21]) * os.sysconf("SC_PAGE_SIZE") / 2**20
-        return cpu_s, rss_mb
-
     def sample(self) -> None:
         """One sample of every process still running."""
         now = time.monotonic()
@@ -134,7 +135,7 @@ class ProcStats:
             cpu = rss = 0.0
             for pid in self._session(process.pid):
                 try:
-                    c, r = self._read(pid)
+                    c, r = cpu_and_rss(pid)
                 except OSError:
                     continue
                 cpu, rss = cpu + c, rss + r

@@ -25,7 +25,6 @@ covers the step (docs/performance.md, "The step compiled").
 from __future__ import annotations
 
 import argparse
-import gc
 import os
 import time
 from pathlib import Path
@@ -34,6 +33,7 @@ import numpy as np
 
 import saip_controller.core
 from lwr_description import urdf_path
+from saip_common.hot_loop import GcPacer
 from saip_common.realtime import RealtimeParameters, apply_realtime
 from saip_controller.core import (
     JointReference,
@@ -45,7 +45,6 @@ from saip_controller.core import (
 )
 
 DT = 1e-3
-GC_YOUNG_EVERY_STEPS = 1000  # as saip_common.hot_loop.GC_YOUNG_EVERY_CYCLES
 
 
 def _wait_until(slot: float, sleep: bool) -> None:
@@ -103,10 +102,7 @@ def main() -> None:
         controller.step(qs[k], qds[k], targets[k % 16], DT)
     cost = np.empty(args.steps)
     clock = time.perf_counter_ns
-    if args.gc_off:  # what GcPacer does when the node's cycle starts
-        gc.collect()
-        gc.freeze()
-        gc.disable()
+    pacer = GcPacer() if args.gc_off else None  # as the nodes' cycle
     slot = time.monotonic() + DT
     try:
         for k in range(args.steps):
@@ -117,12 +113,11 @@ def main() -> None:
             start = clock()
             controller.step(q, qd, target, DT)
             cost[k] = clock() - start
-            if args.gc_off and (k + 1) % GC_YOUNG_EVERY_STEPS == 0:
-                gc.collect(1)  # between two steps, untimed, as GcPacer.cycle_done
+            if pacer is not None:
+                pacer.cycle_done()  # between two steps, untimed
     finally:
-        if args.gc_off:
-            gc.enable()
-            gc.unfreeze()
+        if pacer is not None:
+            pacer.stop()
     cost *= 1e-3
     p50, p99 = np.percentile(cost, (50, 99))
     core = Path(saip_controller.core.__file__).resolve().parent

@@ -37,18 +37,11 @@ from sensor_msgs.msg import JointState
 from saip_common.hot_loop import PUBLISH_QOS
 from saip_experiments.processes import ProcessGroup
 from saip_msgs.msg import SaipState, TorqueCommand
-from tools.bench import BAG_TOPICS, ros_env
+from tools.bench import BAG_TOPICS, cpu_and_rss, ros_env
 
 ROOT = Path(__file__).resolve().parents[1]
-CLK_TCK = os.sysconf("SC_CLK_TCK")
 JOINTS = [f"lwr_joint_{i}" for i in range(1, 8)]
 START_TIMEOUT_S = 60.0
-
-
-def cpu_seconds(pid: int) -> float:
-    """User + system CPU time of a process (all its threads), from /proc."""
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / CLK_TCK
 
 
 def loop_messages() -> tuple[JointState, TorqueCommand, SaipState]:
@@ -125,9 +118,9 @@ def measure(recorder: Path, storage: str, rate_hz: float, seconds: float, out: P
                                         "--publish", "--rate", str(rate_hz),
                                         "--duration", str(seconds)])
         pub.wait_for_output("publishing", START_TIMEOUT_S)
-        cpu0, t0 = cpu_seconds(rec.pid), time.monotonic()
+        (cpu0, _), t0 = cpu_and_rss(rec.pid), time.monotonic()
         pub.wait_for_output("published ", seconds + START_TIMEOUT_S)  # all acknowledged
-        cpu1, t1 = cpu_seconds(rec.pid), time.monotonic()
+        (cpu1, _), t1 = cpu_and_rss(rec.pid), time.monotonic()
         words = pub.output().split("published ")[1].split()  # N per topic in T s
         rec.send(signal.SIGINT)
         if rec.wait(timeout_s=30.0) != 0:

@@ -17,6 +17,7 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>lwr_description</exec_depend>
+  <exec_depend>saip_common</exec_depend>
   <exec_depend>saip_msgs</exec_depend>
   <!-- rosbags (pip) writes the bags -->
   <exec_depend>python3-rosbags-pip</exec_depend>

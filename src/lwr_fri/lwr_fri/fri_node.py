@@ -34,7 +34,14 @@ from lwr_fri.link_status import datagram_status, link_status_msg
 from lwr_fri.parameters import SCHEMA, FriParameters
 from lwr_fri.remote import Measurement
 from saip_common.cdr import CdrError, JointStateEncoder, TorqueCommandDecoder
-from saip_common.hot_loop import CYCLE_QOS, PUBLISH_QOS, GcPacer, HotSubscription, run_cycle_node
+from saip_common.hot_loop import (
+    CYCLE_QOS,
+    PUBLISH_QOS,
+    SETPOINT_QOS,
+    GcPacer,
+    HotSubscription,
+    run_cycle_node,
+)
 from saip_common.joint_order import JointNamesError, JointOrder
 from saip_common.ros import ParameterBinding
 from saip_common.stamps import NS_PER_S, stamp_ns
@@ -57,7 +64,7 @@ class LwrFriNode(Node):
         self._pub_state = self.create_publisher(JointState, "joint_states", PUBLISH_QOS)
         self._pub_status = self.create_publisher(LinkStatus, "/lwr_sim/link_status",
                                                  PUBLISH_QOS)
-        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", SETPOINT_QOS)
         self._commands = HotSubscription(self, TorqueCommand, "torque_command", CYCLE_QOS,
                                          raw=True)
         self._encoder = JointStateEncoder(JOINT_NAMES, BASE_FRAME)

@@ -121,6 +121,12 @@ class CycleDecision(NamedTuple):
     total_misses: int
 
 
+def reported(value: float) -> float:
+    """A window statistic as messages and datagrams carry it: the statistics of an empty window
+    are inf, and 0 goes out instead (the counters say the window was empty)."""
+    return value if math.isfinite(value) else 0.0
+
+
 @dataclass(frozen=True)
 class LinkStatus:
     """Link statistics over the quality window; latencies and jitter in s."""

@@ -20,7 +20,6 @@ description of friComm.h, shared/notes/lwr4plus-and-fri.md):
 
 from __future__ import annotations
 
-import math
 import select
 import socket
 from collections.abc import Callable, Hashable
@@ -31,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lwr_description import BASE_FRAME
-from lwr_sim.fri import InterfaceStatistics, Mode
+from lwr_sim.fri import InterfaceStatistics, Mode, reported
 from lwr_sim.sim_parameters import SimParameters
 from lwr_sim.world import TOOL_SITE, JointSample, World
 from saip_common import fri_protocol as fri
@@ -166,7 +165,7 @@ class KrcUdpLink:
         self._msr.set_interface(
             seq, self._last_refl, t,
             fri.FriState.COMMAND if stats.mode is Mode.COMMAND else fri.FriState.MONITOR,
-            stats.quality, stats.answer_rate, _finite(stats.latency), _finite(stats.jitter),
+            stats.quality, stats.answer_rate, reported(stats.latency), reported(stats.jitter),
             stats.miss_rate, stats.miss_counter, 0 if braking else DRIVES_ON)
         data, frame = self._data, self._model.tool_frame().ravel()
         data["msrJntPos"][:] = data["cmdJntPos"][:] = sample.q
@@ -220,7 +219,3 @@ def _address(name: str, host: str, port: int) -> tuple[str, int]:
     except OSError as exc:
         raise ParameterError(name, host, f"not a resolvable host: {exc}") from exc
 
-
-def _finite(value: float) -> float:
-    """Statistics of an empty window are inf; the datagram carries 0 (the quality tells)."""
-    return value if math.isfinite(value) else 0.0

@@ -121,7 +121,3 @@ class WorldRenderer:
         self.close()
 
 
-def render_png(world: World, path: str | Path, width: int = 640, height: int = 480) -> Path:
-    """One PNG of the world's current state (opens and closes a renderer: slow, see above)."""
-    with WorldRenderer(world, width=width, height=height) as renderer:
-        return renderer.save_png(path)

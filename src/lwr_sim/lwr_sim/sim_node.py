@@ -60,7 +60,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
 from lwr_description import BASE_FRAME
-from lwr_sim.fri import CommandVerdict, CycleDecision, Mode
+from lwr_sim.fri import CommandVerdict, CycleDecision, Mode, reported
 from lwr_sim.krc_udp import Command, KrcUdpLink
 from lwr_sim.loop_record import LoopRecord
 from lwr_sim.peak_window import PeakWindow
@@ -376,9 +376,9 @@ class LwrSimNode(Node):
             bridged=s.bridged, late=s.late, duplicates=s.duplicates,
             unknown_stamps=s.unknown_stamps, rejected=s.rejected, saturated=s.saturated,
             faults=s.faults, answer_rate=s.answer_rate, miss_rate=s.miss_rate,
-            latency_mean=_finite(s.latency_mean), latency_p50=_finite(s.latency_p50),
-            latency_p99=_finite(s.latency_p99), latency_max=_finite(s.latency_max),
-            jitter=_finite(s.jitter),
+            latency_mean=reported(s.latency_mean), latency_p50=reported(s.latency_p50),
+            latency_p99=reported(s.latency_p99), latency_max=reported(s.latency_max),
+            jitter=reported(s.jitter),
         )
         msg.header.stamp = stamp
         msg.header.frame_id = BASE_FRAME
@@ -485,10 +485,6 @@ def _due(cycle: int, decimation: int, phase: int) -> bool:
     ``phase`` of the window, so that they do not all load the same cycle."""
     return decimation > 0 and cycle % decimation == phase % decimation
 
-
-def _finite(value: float) -> float:
-    """Statistics of an empty window are inf; messages carry 0 instead (the counters tell)."""
-    return value if np.isfinite(value) else 0.0
 
 
 def _lockstep_runs_flat_out(node: LwrSimNode) -> str | None:

@@ -1,6 +1,6 @@
 """The one parameter schema of the simulator node: names, types, defaults, units, bounds.
 
-Each field of ``SimParameters`` carries a ``ParamSpec`` in its metadata; ``PARAMETER_SPECS``
+Each field of ``SimParameters`` carries a ``ParamSpec`` in its metadata; ``SCHEMA.specs``
 lists them in declaration order. The ROS node builds its rclpy ``ParameterDescriptor`` s
 (description, read-only flag, ranges) from these specs and validates a whole snapshot with
 ``SimParameters.from_mapping``; the ROS-free core uses the same validation. Axis limits are not
@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from saip_common.schema import ParameterError, ParamSpec, ParamType, Schema, param
+from saip_common.schema import ParameterError, ParamType, Schema, param
 
 N_JOINTS = 7
 
@@ -159,10 +159,6 @@ class SimParameters:
         """Defaults overridden by ``values`` (e.g. a YAML dict); unknown names are errors."""
         return SCHEMA.from_mapping(values)
 
-    def with_changes(self, **changes: object) -> SimParameters:
-        """A new validated snapshot; raises ``ParameterError`` for a read-only parameter."""
-        return SCHEMA.with_changes(self, changes)
-
 
 def _check_orders(p: SimParameters) -> None:
     """Cross-parameter checks: quality thresholds must be ordered PERFECT >= OK >= BAD."""
@@ -179,5 +175,3 @@ def _check_orders(p: SimParameters) -> None:
 
 #: The schema: specs in declaration order, validation, README table.
 SCHEMA: Schema[SimParameters] = Schema(SimParameters, _check_orders)
-PARAMETER_SPECS: tuple[ParamSpec, ...] = SCHEMA.specs
-parameter_spec = SCHEMA.spec

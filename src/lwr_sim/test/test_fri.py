@@ -22,7 +22,7 @@ from lwr_sim.fri import (
     Quality,
     StopReason,
 )
-from lwr_sim.sim_parameters import PARAMETER_SPECS, ParameterError, SimParameters, parameter_spec
+from lwr_sim.sim_parameters import SCHEMA, ParameterError, SimParameters
 
 T = 1e-3  # s, default cycle
 LIMITS = JointLimits(
@@ -324,12 +324,12 @@ def test_joint_limits_validation() -> None:
 
 
 def test_every_field_has_a_spec_with_unit_and_description() -> None:
-    names = [spec.name for spec in PARAMETER_SPECS]
+    names = [spec.name for spec in SCHEMA.specs]
     assert names == [f.name for f in dataclasses.fields(SimParameters)]
-    for spec in PARAMETER_SPECS:
+    for spec in SCHEMA.specs:
         assert spec.description
         assert spec.validate(spec.default) == getattr(SimParameters(), spec.name)
-    assert parameter_spec("cycle_time").unit == "s"
+    assert SCHEMA.spec("cycle_time").unit == "s"
 
 
 @pytest.mark.parametrize(
@@ -356,8 +356,8 @@ def test_quality_thresholds_must_be_ordered() -> None:
 def test_read_only_parameters_cannot_change_at_run_time() -> None:
     params = SimParameters()
     with pytest.raises(ParameterError, match="read-only"):
-        params.with_changes(max_consecutive_misses=3)
-    changed = params.with_changes(lockstep_timeout=0.5)
+        SCHEMA.with_changes(params, {"max_consecutive_misses": 3})
+    changed = SCHEMA.with_changes(params, {"lockstep_timeout": 0.5})
     assert changed.lockstep_timeout == 0.5 and params.lockstep_timeout == 1.0
 
 

@@ -124,8 +124,9 @@ def demo_set(scenario: Path, link: str = "dds") -> DemoSet:
     elif link == "fri_udp":  # a third process in the cycle: on the controller's CPU
         remote = {"cpu_affinity": controller["cpu_affinity"]}
     record = raw.get("record") if isinstance(raw, dict) else None
-    return DemoSet(resolve_files(sim, scenario), resolve_files(controller, scenario),
-                   tuple(record) if record else RECORDED_TOPICS, remote)
+    return DemoSet(sim=resolve_files(sim, scenario),
+                   controller=resolve_files(controller, scenario),
+                   topics=tuple(record) if record else RECORDED_TOPICS, remote=remote)
 
 
 def _ros_args(params: dict[str, Any]) -> list[str]:

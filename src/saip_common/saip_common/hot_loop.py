@@ -48,6 +48,9 @@ CYCLE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 # up to 0.2 s in the 10-minute soak) still gets every message; the depth-1 cycle readers
 # still take only the newest. (Depth 100 lost ~0.2 % of the states in that soak.)
 PUBLISH_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+# Setpoints (their publishers and the controller's subscriptions) and /diagnostics: a few a
+# second at most, each one kept until taken.
+SETPOINT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 # Young generations are collected between cycles, never inside one (see `GcPacer`).
 GC_YOUNG_EVERY_CYCLES = 1000
 GC_FULL_EVERY_CYCLES = 60_000

@@ -65,18 +65,15 @@ class ParameterBinding(Generic[P]):
 
     Start-up overrides (``--ros-args -p``, ``--params-file``) are validated like any change;
     an invalid start-up set raises ParameterError, so the node refuses to start with a reason.
-    ``on_change`` is called with each accepted new snapshot (in the executor's thread).
     ``constraint`` is the node's own rule beyond the schema (e.g. one its link imposes): it
     raises ParameterError for a snapshot the node cannot run with, at start-up or on a change.
     """
 
     def __init__(
-        self, node: Node, schema: Schema[P], on_change: Callable[[P], None] | None = None,
-        constraint: Callable[[P], None] | None = None,
+        self, node: Node, schema: Schema[P], constraint: Callable[[P], None] | None = None,
     ) -> None:
         self._node = node
         self._schema = schema
-        self._on_change = on_change
         self._constraint = constraint
         self._names = {s.name for s in schema.specs}
         defaults = schema.as_ros_values(schema.params_cls())
@@ -120,8 +117,6 @@ class ParameterBinding(Generic[P]):
             self._node.get_logger().warning(f"refused: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))
         self.current = new
-        if self._on_change is not None:
-            self._on_change(new)
         return SetParametersResult(successful=True)
 
 

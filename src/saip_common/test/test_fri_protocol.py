@@ -248,4 +248,6 @@ def test_integer_fields_may_hold_any_bit_pattern() -> None:
     record = fri.new_msr()
     record["krl"]["intData"][:] = -4194304  # 0xFFC00000, a NaN if it were a float
     record["intf"]["stat"]["missCounter"] = 0x7FC00000
-    fri.decode_msr(record.tobytes())
+    decoded = fri.decode_msr(record.tobytes())
+    assert np.all(decoded["krl"]["intData"] == -4194304)
+    assert int(decoded["intf"]["stat"]["missCounter"]) == 0x7FC00000

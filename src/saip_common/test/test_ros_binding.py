@@ -40,15 +40,14 @@ def test_declares_every_parameter_with_its_descriptor(node: Node) -> None:
 
 
 def test_a_bad_set_is_refused_with_the_reason_and_changes_nothing(node: Node) -> None:
-    seen: list[Example] = []
-    binding = ParameterBinding(node, SCHEMA, on_change=seen.append)
+    binding = ParameterBinding(node, SCHEMA)
     before = binding.current
     (result,) = node.set_parameters([Parameter("mode", value="slow")])
     assert not result.successful and "one of" in result.reason
     results = node.set_parameters_atomically([Parameter("gain", value=5.0),
                                               Parameter("weights", value=[0.9, 0.9])])
     assert not results.successful and "sum to 1" in results.reason
-    assert binding.current is before and seen == [] and binding.rejected == 2
+    assert binding.current is before and binding.rejected == 2
     assert node.get_parameter("gain").value == 4.0
 
 

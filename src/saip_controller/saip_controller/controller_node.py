@@ -28,7 +28,6 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path as PathMsg
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
@@ -42,7 +41,14 @@ from saip_common.cdr import (
     StampedEncoder,
     TorqueCommandEncoder,
 )
-from saip_common.hot_loop import CYCLE_QOS, PUBLISH_QOS, GcPacer, HotSubscription, run_cycle_node
+from saip_common.hot_loop import (
+    CYCLE_QOS,
+    PUBLISH_QOS,
+    SETPOINT_QOS,
+    GcPacer,
+    HotSubscription,
+    run_cycle_node,
+)
 from saip_common.joint_order import JointOrder
 from saip_common.ros import ParameterBinding
 from saip_common.stamps import NS_PER_S, stamp_ns
@@ -65,7 +71,6 @@ from saip_controller.messages import (
 from saip_msgs.msg import SaipState, TorqueCommand
 
 NODE_NAME = "saip_controller"
-SETPOINT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 STATE_WAIT_S = 0.1  # longest wait for a state before the loop looks at diagnostics and shutdown
 
 

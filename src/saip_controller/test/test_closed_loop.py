@@ -133,9 +133,7 @@ def test_sampled_power_is_the_real_work_when_the_period_resolves_the_dynamics(
     assert np.all(np.abs(r.work.sum(axis=0) - sampled)[:6] <= 0.05 * flowed[:6] + 1e-9)
 
 
-def test_stiff_wrist_loop_is_booked_as_the_work_it_really_does(
-    robot_model: RobotModel, urdf_path: Path
-) -> None:
+def test_stiff_wrist_loop_is_booked_as_the_work_it_really_does(urdf_path: Path) -> None:
     """With the URDF's links alone (no rotor inertia: M_77 ~ 1e-4 kg·m², a robot with a
     direct-drive wrist) a damping gain β b_7 > 2 M_77/Δt makes the 1 kHz loop chatter: the
     sampled power says energy flows back into tank 7 while the held torque really does

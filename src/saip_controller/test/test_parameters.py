@@ -10,14 +10,12 @@ import pytest
 from saip_common import ParamType
 from saip_controller.core import (
     N_JOINTS,
-    PARAMETER_SPECS,
+    SCHEMA,
     GravityCompensation,
     ParameterError,
     SaipParameters,
     TankMode,
     apply_changes,
-    markdown_table,
-    parameter_spec,
 )
 
 REQUIRED = {
@@ -31,10 +29,10 @@ REQUIRED = {
 
 def test_schema_and_dataclass_declare_the_same_parameters() -> None:
     fields = [f.name for f in dataclasses.fields(SaipParameters) if f.init]
-    assert fields == [s.name for s in PARAMETER_SPECS]
+    assert fields == [s.name for s in SCHEMA.specs]
     assert set(fields) >= REQUIRED
-    defaults = SaipParameters().as_dict()
-    for spec in PARAMETER_SPECS:
+    defaults = SCHEMA.as_ros_values(SaipParameters())
+    for spec in SCHEMA.specs:
         expected = list(spec.default) if isinstance(spec.default, tuple) else spec.default
         assert defaults[spec.name] == expected
         assert spec.description and (spec.unit or spec.type is not ParamType.DOUBLE)
@@ -48,12 +46,12 @@ def test_defaults_make_a_compliant_lwr_controller() -> None:
     assert 20.0 <= min(p.stiffness_rotational) <= max(p.stiffness_rotational) <= 50.0
     assert 1.0 <= p.e_max <= 10.0 and 1.0 <= p.p_max <= 10.0
     assert len(p.joint_damping) == N_JOINTS
-    assert p.control_period == 0.001 and parameter_spec("control_period").read_only
+    assert p.control_period == 0.001 and SCHEMA.spec("control_period").read_only
 
 
 def test_round_trip_through_plain_values() -> None:
     p = SaipParameters()
-    assert apply_changes(SaipParameters(e_max=1.0), p.as_dict()) == p
+    assert apply_changes(SaipParameters(e_max=1.0), SCHEMA.as_ros_values(p)) == p
 
 
 @pytest.mark.parametrize(
@@ -125,10 +123,10 @@ def test_unknown_and_read_only_parameters_are_refused() -> None:
 def test_every_enum_value_is_accepted(mode: TankMode, gravity: GravityCompensation) -> None:
     p = apply_changes(SaipParameters(), {"tank_mode": mode.value, "gravity_compensation": gravity})
     assert p.tank_mode is mode and p.gravity_compensation is gravity
-    assert p.as_dict()["tank_mode"] == mode.value
+    assert SCHEMA.as_ros_values(p)["tank_mode"] == mode.value
 
 
 def test_markdown_table_lists_every_parameter() -> None:
-    table = markdown_table()
-    for spec in PARAMETER_SPECS:
+    table = SCHEMA.markdown_table()
+    for spec in SCHEMA.specs:
         assert f"`{spec.name}`" in table

@@ -19,6 +19,7 @@ import numpy as np
 
 from saip_common.stamps import stamp_ns
 from saip_experiments.bags import Bag
+from saip_msgs.msg import LinkStatus
 
 NS = 1e-9
 
@@ -91,6 +92,11 @@ def vector_norm(s: Series, prefix: str) -> np.ndarray:
     return np.sqrt(sum(s[f"{prefix}.{axis}"] ** 2 for axis in "xyz"))
 
 
+def in_command(mode: np.ndarray) -> np.ndarray:
+    """Each link status' mode (`LinkStatus.mode`) is COMMAND: the arm is driven."""
+    return mode == LinkStatus.MODE_COMMAND
+
+
 def run_summary(series: dict[str, Series], event_cycles: list[tuple[str, int]] | None = None
                 ) -> dict[str, Any]:
     """The figures every run reports: energy vs E_max, power vs P_max, contact, loop timing."""
@@ -129,7 +135,7 @@ def run_summary(series: dict[str, Series], event_cycles: list[tuple[str, int]] |
     if link is not None and len(link):
         out["link"] = {
             "quality_last": int(link["quality"][-1]),
-            "command_mode_fraction": float(np.mean(link["mode"] == 2)),
+            "command_mode_fraction": float(np.mean(in_command(link["mode"]))),
             "latency_p50_us": float(np.median(link["latency_p50"]) * 1e6),
             "latency_p99_us_worst_window": float(link["latency_p99"].max() * 1e6),
             "latency_max_us": float(link["latency_max"].max() * 1e6),

@@ -15,6 +15,7 @@ variant; ``--offline`` runs every scenario offline, for quick tuning).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import shutil
@@ -32,13 +33,14 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from saip_bringup.demo_set import installed_share
-from saip_experiments.analysis import Series, read_bag, run_summary
+from saip_controller.core import SCHEMA, SaipParameters
+from saip_experiments.analysis import Series, in_command, read_bag, run_summary
 from saip_experiments.offline import run_offline
 from saip_experiments.picture import render_instant, world_of
 from saip_experiments.plots import standard_plots
 from saip_experiments.processes import apply_workspace_dds_defaults
 from saip_experiments.runner import run_scenario
-from saip_experiments.scenario import Scenario, load_scenario, scenario_from_dict
+from saip_experiments.scenario import Scenario, load_scenario
 
 SCENARIOS = installed_share() / "config" / "experiments"
 OUT = Path("out") / "experiments"  # under the working directory
@@ -63,20 +65,25 @@ def check(name: str, value: float, limit: float, above: bool = False) -> Check:
 # --- quantities read from a run's series ---------------------------------------------------
 
 
+def _held_periods(series: dict[str, Series]) -> list[tuple[int, np.ndarray]]:
+    """The periods k−1 → k over which the torque of state k−1 was held: (k's index in
+    ``~/state``, q(k) − q(k−1) [rad]), for consecutive cycles whose joint states are both in."""
+    state, joints = series[STATE], series["/joint_states"]
+    q_at = dict(zip(np.round(joints.t * 1000).astype(int).tolist(), joints["position"],
+                    strict=True))
+    c = np.round(state.t * 1000).astype(int)
+    return [(i, q_at[c[i]] - q_at[c[i - 1]]) for i in range(1, len(c))
+            if c[i] - c[i - 1] == 1 and c[i] in q_at and c[i - 1] in q_at]
+
+
 def tank_balance_error(series: dict[str, Series]) -> float:
     """max |ΔH_i + τ_tank,i(k−1)(q_i(k) − q_i(k−1))| over consecutive cycles [J] (4.9 booking).
 
     The tanks book exactly the held torque's work, so with no tank full this is rounding.
     """
-    state, joints = series[STATE], series["/joint_states"]
-    c_state = np.round(state.t * 1000).astype(int)
-    q_at = dict(zip(np.round(joints.t * 1000).astype(int).tolist(), joints["position"],
-                    strict=True))
-    keep = [i for i in range(1, len(c_state)) if c_state[i] - c_state[i - 1] == 1
-            and c_state[i] in q_at and c_state[i - 1] in q_at]
+    state = series[STATE]
     worst = 0.0
-    for i in keep[1:]:  # the controller's first step books nothing
-        dq = q_at[c_state[i]] - q_at[c_state[i - 1]]
+    for i, dq in _held_periods(series)[1:]:  # the controller's first step books nothing
         dH = state["tank_energy"][i] - state["tank_energy"][i - 1]
         worst = max(worst, float(np.abs(dH + state["tau_tank"][i - 1] * dq).max()))
     return worst
@@ -90,15 +97,11 @@ def joint_work(series: dict[str, Series], t_from: float = 0.0) -> np.ndarray:
     The period ending at t_from is left out: its work is already booked in the tank energy
     the state of t_from reports, so ``joint_work(s, t) ≤ H(t)`` is the tanks' bound exactly.
     """
-    state, joints = series[STATE], series["/joint_states"]
-    q_at = dict(zip(np.round(joints.t * 1000).astype(int).tolist(), joints["position"],
-                    strict=True))
-    c = np.round(state.t * 1000).astype(int)
+    state = series[STATE]
     work = np.zeros(state["tau_tank"].shape[1])
-    for i in range(1, len(c)):
-        if (state.t[i - 1] >= t_from - 1e-9 and c[i] - c[i - 1] == 1 and c[i] in q_at
-                and c[i - 1] in q_at):
-            work += state["tau_tank"][i - 1] * (q_at[c[i]] - q_at[c[i - 1]])
+    for i, dq in _held_periods(series):
+        if state.t[i - 1] >= t_from - 1e-9:
+            work += state["tau_tank"][i - 1] * dq
     return work
 
 
@@ -124,16 +127,27 @@ def limits_hold(series: dict[str, Series]) -> list[Check]:
 
 def _in_command_after(series: dict[str, Series], t: float) -> float:
     link = series["/lwr_sim/link_status"]
-    return float(np.mean(link["mode"][_after(link, t)] == 2))
+    return float(np.mean(in_command(link["mode"][_after(link, t)])))
 
 
 def _stops_after(series: dict[str, Series], t: float) -> int:
     """Times the link fell from COMMAND to MONITOR mode (the KRC stopped the arm) after t."""
-    mode = series["/lwr_sim/link_status"]["mode"][_after(series["/lwr_sim/link_status"], t)]
-    return int(np.count_nonzero((mode[:-1] == 2) & (mode[1:] == 1)))
+    link = series["/lwr_sim/link_status"]
+    commanding = in_command(link["mode"][_after(link, t)])
+    return int(np.count_nonzero(commanding[:-1] & ~commanding[1:]))
 
 
-FAULT_T_S = 0.8  # the fault events' time in the fig6_11..fig6_14 scenarios
+def _controller_parameter(name: str, key: str) -> Any:
+    """A controller parameter of scenario ``name``: its own value, else the schema's default."""
+    return load_scenario(SCENARIOS / f"{name}.yaml").controller.get(
+        key, getattr(SaipParameters(), key))
+
+
+def _fault_time(name: str) -> float:
+    """When scenario ``name`` injects its fault [s]: its event labelled as one."""
+    (t,) = [e.t for e in load_scenario(SCENARIOS / f"{name}.yaml").events
+            if "fault" in (e.label or "")]
+    return t
 
 
 # --- the experiments -----------------------------------------------------------------------
@@ -197,8 +211,7 @@ def _judge_collision(impedance: str, saip: str) -> Callable[[Results], dict[str,
 
 def _judge_6_5(r: Results) -> dict[str, list[Check]]:
     s = r["fig6_05_tank_power"]
-    H_max = float(load_scenario(SCENARIOS / "fig6_05_tank_power.yaml").controller.get(
-        "tank_energy_max", [5.0])[0])
+    H_max = float(_controller_parameter("fig6_05_tank_power", "tank_energy_max")[0])
     return {"fig6_05_tank_power": [
         check("|ΔH_i + τ_tank,i Δq_i| per cycle [J]", tank_balance_error(s), BALANCE_TOL_J),
         check("no tank full (no dissipation to account) [J]",
@@ -214,8 +227,7 @@ def _judge_depleted(name: str, mode: str | None) -> Callable[[Results], dict[str
     def judge(r: Results) -> dict[str, list[Check]]:
         series = r[name]
         s = series[STATE]
-        eps = float(load_scenario(SCENARIOS / f"{name}.yaml").controller.get(
-            "tank_epsilon", 0.05))
+        eps = float(_controller_parameter(name, "tank_epsilon"))
         H1 = s["tank_energy"][:, 0]
         checks = [check("A1's tank reaches ε [J]", float(H1.min()), eps),
                   check("A1's tank is not overdrawn (min H_1) [J]", float(H1.min()), -1e-3,
@@ -258,13 +270,14 @@ def _judge_6_9_10(r: Results) -> dict[str, list[Check]]:
 
 def _judge_6_11(r: Results) -> dict[str, list[Check]]:
     bad, good = r["fig6_11_out_of_control_no_tanks"], r["fig6_11_out_of_control_tanks"]
-    t_f = FAULT_T_S
+    t_f = _fault_time("fig6_11_out_of_control_tanks")
     s = good[STATE]
     H_at_fault = float(s["tank_energy"][s.at(t_f)].sum())
     return {
         "fig6_11_out_of_control_no_tanks": [check(
             "without tanks the arm runs away: the KRC stops it (times stopped after the "
-            "fault)", _stops_after(bad, t_f), 1, above=True)],
+            "fault)", _stops_after(bad, _fault_time("fig6_11_out_of_control_no_tanks")), 1,
+            above=True)],
         "fig6_11_out_of_control_tanks": [
             check("with tanks the arm stays in command mode (fraction after the fault)",
                   _in_command_after(good, t_f), 0.999, above=True),
@@ -274,9 +287,9 @@ def _judge_6_11(r: Results) -> dict[str, list[Check]]:
 
 
 def _judge_6_12_14(r: Results) -> dict[str, list[Check]]:
-    t_f = FAULT_T_S
     out: dict[str, list[Check]] = {}
     bad = r["fig6_12_j3_out_of_control"]
+    t_f = _fault_time("fig6_12_j3_out_of_control")
     qd_bad = np.abs(bad["/joint_states"]["velocity"][:, 2]).max()
     out["fig6_12_j3_out_of_control"] = [check(
         "J3 runs away without its tank: the KRC stops the arm (times stopped after the "
@@ -285,11 +298,12 @@ def _judge_6_12_14(r: Results) -> dict[str, list[Check]]:
     for name in ("fig6_13_j3_shut_down", "fig6_14_j3_tank_loaded"):
         series = r[name]
         s = series[STATE]
+        t_f, eps = _fault_time(name), float(_controller_parameter(name, "tank_epsilon"))
         H3_fault = float(s["tank_energy"][s.at(t_f), 2])
-        depletion[name] = _first_depleted(s, 2, 0.05)
+        depletion[name] = _first_depleted(s, 2, eps)
         work = float(joint_work(series, t_f)[2])
         out[name] = [
-            check("J3's tank is drained to ε [J]", float(s["tank_energy"][-1, 2]), 0.05),
+            check("J3's tank is drained to ε [J]", float(s["tank_energy"][-1, 2]), eps),
             check("work into J3 after the fault ≤ H_3 at the fault [J]", work, H3_fault + 1e-6),
             # the margin of the check above is H_3 at the end, by this identity: the tank
             # pays exactly the work, so a drained tank leaves a thin margin by design
@@ -372,7 +386,8 @@ def _plots_6_9_10(r: Results, out: Path) -> list[Path]:
     for col, name in enumerate(("fig6_09_hard", "fig6_10_smooth")):
         s = r[name][STATE]
         axes[0, col].plot(s.t, s["tank_energy"][:, 0], label="H_1")
-        axes[0, col].axhline(0.05, color="k", linestyle="--", linewidth=0.8, label="ε")
+        axes[0, col].axhline(_controller_parameter(name, "tank_epsilon"), color="k",
+                             linestyle="--", linewidth=0.8, label="ε")
         axes[1, col].plot(s.t, s["tau_desired"][:, 0], label="τ_c1", linewidth=0.8)
         axes[1, col].plot(s.t, s["tau_tank"][:, 0], label="τ_1 (after the tank)")
         axes[0, col].set_title(name, fontsize=9)
@@ -475,11 +490,9 @@ def run_sweep(out: Path) -> dict[str, Any]:
     started = time.monotonic()
     for i, e in enumerate(SWEEP_E_MAX):
         for j, p in enumerate(SWEEP_P_MAX):
-            raw = {"name": f"sweep_e{e}_p{p}", "duration": base.duration, "sim": dict(base.sim),
-                   "controller": {**base.controller, "e_max": e, "p_max": p},
-                   "events": [{"t": ev.t, "label": ev.label, ev.kind: dict(ev.data)}
-                              for ev in base.events]}
-            run = run_offline(scenario_from_dict(raw), on_progress=lambda _: None)
+            scenario = dataclasses.replace(base, name=f"sweep_e{e}_p{p}",
+                                           controller={**base.controller, "e_max": e, "p_max": p})
+            run = run_offline(scenario, on_progress=lambda _: None)
             error[i, j] = _tracking_error(run.series, t_step)
     out.mkdir(parents=True, exist_ok=True)
     fig, (ax_e, ax_p) = plt.subplots(1, 2, figsize=(10, 4))
@@ -519,15 +532,10 @@ COST_E_MAX = (0.3, 0.6, 1.0, 1.5)  # 1.5 J: the scenario's own
 
 
 def _cost_row(base: Scenario, e_max: float, limited: bool) -> dict[str, float]:
-    raw = {"name": f"cost_e{e_max}_{'limited' if limited else 'thesis'}",
-           "duration": base.duration, "sim": dict(base.sim),
-           "controller": {**base.controller, "e_max": e_max,
-                          "feedforward_energy_limited": limited},
-           "references": [{"kind": ref.kind, "start": ref.start, "stop": ref.stop,
-                           "center": list(ref.center), "amplitude": list(ref.amplitude),
-                           "frequency": ref.frequency, "period": ref.period}
-                          for ref in base.references]}
-    s = run_offline(scenario_from_dict(raw), on_progress=lambda _: None).series[STATE]
+    scenario = dataclasses.replace(
+        base, name=f"cost_e{e_max}_{'limited' if limited else 'thesis'}",
+        controller={**base.controller, "e_max": e_max, "feedforward_energy_limited": limited})
+    s = run_offline(scenario, on_progress=lambda _: None).series[STATE]
     tracking = _after(s, base.references[0].start)
     return {"e_max_j": e_max, "limited": limited,
             "position_error_mean_m": float(s["position_error"][tracking].mean()),
@@ -705,9 +713,10 @@ def _table_6_1(out: Path, present: list[str]) -> list[str]:
     for variant in present:
         s = json.loads((out / variant / "summary.json").read_text())
         p, c = s["parameters"]["saip_controller"], s["contact"]
-        limited = p.get("energy_limit_enabled", True)
-        rows.append(f"| {variant} | {p.get('e_max', 5.0) if limited else 'off'} | "
-                    f"{p.get('p_max', 5.0) if limited else 'off'} | {c['force_peak_n']:.3g} | "
+        p = {**SCHEMA.as_ros_values(SaipParameters()), **p}
+        limited = p["energy_limit_enabled"]
+        rows.append(f"| {variant} | {p['e_max'] if limited else 'off'} | "
+                    f"{p['p_max'] if limited else 'off'} | {c['force_peak_n']:.3g} | "
                     f"{c['energy_j']:.3g} | {c['power_peak_w']:.3g} |")
     rows += [f"| injury thresholds (3.11)/(3.12) | | | | {E_NECK_J:g} (neck) / {E_INFANT_J:g} "
              f"(infant) / {E_ADULT_J:g} (adult) | {HIP_NON_FRONTAL_W:g} / {HIP_FRONTAL_W:g} |",

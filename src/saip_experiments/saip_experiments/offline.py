@@ -39,6 +39,7 @@ from geometry_msgs.msg import Pose as PoseMsg
 from trajectory_msgs.msg import JointTrajectory
 
 from lwr_description import urdf_path
+from lwr_sim.fri import reported
 from lwr_sim.scene import Pose
 from lwr_sim.sim_cycle import SimCycle
 from lwr_sim.world import StepResult
@@ -250,8 +251,8 @@ def run_offline(scenario: Scenario, first_answer_cycle: int = 0,
             s = link.status()
             tables["/lwr_sim/link_status"].put(k, t, {
                 "mode": int(s.mode), "quality": int(s.quality),
-                "latency_p50": _finite(s.latency_p50), "latency_p99": _finite(s.latency_p99),
-                "latency_max": _finite(s.latency_max), "total_misses": s.total_misses})
+                "latency_p50": reported(s.latency_p50), "latency_p99": reported(s.latency_p99),
+                "latency_max": reported(s.latency_max), "total_misses": s.total_misses})
         applied += [(item.label or item.kind, k) for kind, item in items
                     if kind == "event" and k > 0]
         if k < first_answer_cycle:
@@ -264,11 +265,8 @@ def run_offline(scenario: Scenario, first_answer_cycle: int = 0,
     on_progress(f"[{scenario.name}] offline: {scenario.duration:g} s simulated in "
                 f"{time.monotonic() - started:.1f} s")
     series = {name: table.series() for name, table in tables.items() if table.rows}
-    return OfflineRun(scenario, series, time.monotonic() - started, applied)
-
-
-def _finite(value: float) -> float:
-    return value if np.isfinite(value) else 0.0
+    return OfflineRun(scenario=scenario, series=series, wall_time_s=time.monotonic() - started,
+                      event_cycles=applied)
 
 
 def _record(tables: dict[str, _Table], world_rows: list[tuple[int, float, StepResult]],

@@ -14,7 +14,8 @@ import numpy as np
 
 from lwr_sim.render import WorldRenderer
 from lwr_sim.scene import Scene, load_scene
-from lwr_sim.sim_parameters import PARAMETER_SPECS, SimParameters
+from lwr_sim.sim_parameters import SCHEMA as SIM_SCHEMA
+from lwr_sim.sim_parameters import SimParameters
 from lwr_sim.world import World
 from saip_experiments.analysis import Series
 from saip_experiments.scenario import Scenario
@@ -22,7 +23,7 @@ from saip_experiments.scenario import Scenario
 
 def world_of(scenario: Scenario) -> World:
     """The simulated world a scenario ran in (its lwr_sim parameters and scene)."""
-    names = {s.name for s in PARAMETER_SPECS}
+    names = {s.name for s in SIM_SCHEMA.specs}
     params = SimParameters.from_mapping({k: v for k, v in scenario.sim.items() if k in names})
     scene = load_scene(params.scene_file) if params.scene_file else Scene()
     return World(params, scene)

@@ -310,9 +310,10 @@ def _run_once(scenario: Scenario, out_dir: Path, clock_mode: str,
         _stop_recording(recorder, control if driver.lockstep else None, bag,
                         round(scenario.duration / PERIOD_S), scenario.record)
         _end_loop(loop, driver.lockstep)
-    return RunResult(scenario, out_dir, bag, clock_mode, time.monotonic() - started,
-                     event_cycles, {p.name: p.log_path for p in procs.processes}, loop_record,
-                     link)
+    return RunResult(scenario=scenario, out_dir=out_dir, bag=bag, clock_mode=clock_mode,
+                     wall_time_s=time.monotonic() - started, event_cycles=event_cycles,
+                     logs={p.name: p.log_path for p in procs.processes},
+                     loop_record=loop_record, link=link)
 
 
 def _named(loop: list[RosProcess], name: str) -> RosProcess:

@@ -33,10 +33,11 @@ from rclpy.utilities import remove_ros_args
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from lwr_description import BASE_FRAME, JOINT_NAMES
+from saip_common import values
+from saip_common.hot_loop import SETPOINT_QOS
 from saip_msgs.msg import SaipState
 
 CONTROLLER = "/saip_controller"
-SETPOINT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)  # the controller's
 RESEND_S = 0.5  # a pose is resent until it shows (idempotent); a trajectory is sent once
 # Discovery is asymmetric: the writer may see the controller's reader before that reader has
 # matched the writer, and a sample sent in between is lost. A trajectory is sent this long
@@ -154,9 +155,10 @@ def finite_number(text: str) -> float:
         number = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(number):
-        raise argparse.ArgumentTypeError(f"{text!r} is not finite")
-    return number
+    try:
+        return values.finite_number(number)
+    except values.BadValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not finite") from None
 
 
 def unit_quaternion(quat_xyzw: Sequence[float]) -> tuple[float, float, float, float]:

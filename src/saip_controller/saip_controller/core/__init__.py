@@ -19,13 +19,10 @@ from .fault_injection import negative_damping_torque
 from .feedforward import JointReference, feedforward_torque
 from .parameters import (
     N_JOINTS,
-    PARAMETER_SPECS,
     SCHEMA,
     GravityCompensation,
     SaipParameters,
     apply_changes,
-    markdown_table,
-    parameter_spec,
 )
 from .robot_model import JointLimits, RobotModel, RobotState
 from .safety_layer import (
@@ -59,7 +56,6 @@ from .trajectory import (
 
 __all__ = [
     "N_JOINTS",
-    "PARAMETER_SPECS",
     "SCHEMA",
     "CoStiffness",
     "EnergyTanks",
@@ -92,9 +88,7 @@ __all__ = [
     "joint_torque",
     "kinetic_energy",
     "manipulator_power",
-    "markdown_table",
     "negative_damping_torque",
-    "parameter_spec",
     "positive_potential",
     "potential_energy",
     "power_scale",

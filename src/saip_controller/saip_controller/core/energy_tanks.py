@@ -212,7 +212,7 @@ class EnergyTanks:
     def snapshot(self) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Read-only copies of (`energy`, `depleted`, `dissipated`) to hand out: unlike the
         live views they keep their values whatever the tanks do next."""
-        H, depleted, D = self._H.copy(), self._H <= self._epsilon, self._D.copy()  # noqa: SIM300
+        H, depleted, D = self._H.copy(), self.depleted, self._D.copy()
         for a in (H, depleted, D):
             a.setflags(write=False)
         return H, depleted, D

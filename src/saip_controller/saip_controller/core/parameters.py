@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from enum import StrEnum
 from typing import Any
 
-from saip_common.schema import ParameterError, ParamSpec, ParamType, Schema, param
+from saip_common.schema import ParameterError, ParamType, Schema, param
 
 from .energy_tanks import TankMode
 
@@ -146,10 +146,6 @@ class SaipParameters:
         """Coerce and validate each field, then the rules across fields."""
         SCHEMA.check(self)
 
-    def as_dict(self) -> dict[str, Any]:
-        """Plain values as rclpy takes them (enums as strings, arrays as lists)."""
-        return SCHEMA.as_ros_values(self)
-
 
 def _check_cross(p: SaipParameters) -> None:
     """Rules across parameters."""
@@ -176,9 +172,6 @@ def _check_cross(p: SaipParameters) -> None:
 
 #: The schema: specs in declaration order, validation, rclpy descriptors, README table.
 SCHEMA: Schema[SaipParameters] = Schema(SaipParameters, _check_cross)
-PARAMETER_SPECS: tuple[ParamSpec, ...] = SCHEMA.specs
-parameter_spec = SCHEMA.spec
-markdown_table = SCHEMA.markdown_table
 
 
 def apply_changes(

@@ -204,7 +204,8 @@ class RobotModel:
         q, qd = q.copy(), qd.copy()
         for a in (q, qd, H_t0, J, M, Minv, Cqd, G):
             a.setflags(write=False)
-        return RobotState(q, qd, H_t0, J, M, Minv, Cqd, G, dG_dq, dCqd_dqd)
+        return RobotState(q=q, qd=qd, H_t0=H_t0, J=J, M=M, Minv=Minv, Cqd=Cqd, G=G, dG_dq=dG_dq,
+                          dCqd_dqd=dCqd_dqd)
 
     def cycle_terms(
         self, q: FloatArray, qd: FloatArray

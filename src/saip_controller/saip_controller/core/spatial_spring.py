@@ -68,7 +68,7 @@ class CoStiffness:
         G = [co_stiffness(K_x) for K_x in K]
         for A in (*G, K[0]):
             A.setflags(write=False)
-        return cls(G[0], G[1], G[2], K[0], bool(np.any(K[2] != 0.0)))
+        return cls(G_t=G[0], G_o=G[1], G_c=G[2], K_t=K[0], has_coupling=bool(np.any(K[2] != 0.0)))
 
 
 class SpringEnergy(NamedTuple):
@@ -109,7 +109,7 @@ def potential_energy(H_td: FloatArray, G: CoStiffness) -> SpringEnergy:
         The three components [J].
     """
     V_t, V_o, V_c, _ = spring_terms(H_td, G)
-    return SpringEnergy(V_t, V_o, V_c)
+    return SpringEnergy(V_t=V_t, V_o=V_o, V_c=V_c)
 
 
 def elastic_wrench(H_td: FloatArray, G: CoStiffness) -> FloatArray:

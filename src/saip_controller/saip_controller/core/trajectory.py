@@ -180,8 +180,9 @@ class JointTrajectoryPlan:
                                   "strictly increasing from ≥ 0")
         segments = (None if m == 1 else
                     _segments(t.tolist(), p, given["velocities"], given["accelerations"]))
-        plan = cls(start_ns, tuple(t.tolist()), p, tuple(given["velocities"]),
-                   tuple(given["accelerations"]), segments)
+        plan = cls(start_ns=start_ns, times=tuple(t.tolist()), positions=p,
+                   velocities=tuple(given["velocities"]),
+                   accelerations=tuple(given["accelerations"]), segments=segments)
         plan._check_limits(limits)
         for a in arrays:
             a.setflags(write=False)
@@ -254,7 +255,7 @@ class PoseTrajectoryPlan:
                                   "increasing from ≥ 0")
         knots = tuple(pin.SE3(np.array(H, dtype=float)) for H in poses)
         twists = tuple(pin.log6(a.actInv(b)) for a, b in itertools.pairwise(knots))
-        return cls(start_ns, tuple(t.tolist()), knots, twists)
+        return cls(start_ns=start_ns, times=tuple(t.tolist()), poses=knots, twists=twists)
 
 
 Plan = JointTrajectoryPlan | PoseTrajectoryPlan | SaipTarget
