@@ -23,7 +23,7 @@ from saip_experiments.demo import report
 from saip_experiments.offline import run_offline
 from saip_experiments.processes import RosProcess, installed_executable, wait_until
 from saip_experiments.runner import free_udp_ports, run_scenario
-from saip_experiments.scenario import load_scenario, scenario_from_dict
+from saip_experiments.scenario import Scenario, load_scenario, scenario_from_dict
 from saip_experiments.system import Collector, SystemClient
 from saip_msgs.msg import LinkStatus, TorqueCommand
 from support.rosproc import REPO_ROOT, ProcessGroup, WaitTimeoutError, isolate_this_process
@@ -309,13 +309,24 @@ def _limits_hold(summary: dict) -> None:
     assert summary["power_peak_over_p_max_w"] <= 1e-9
 
 
+def short_demo() -> Scenario:
+    """The demo's scene and parameters, its moves in 4 s instead of 11: straight into the
+    phantom (contact peaks near 260 N at about 1.1 s), E_max lowered while it presses, return."""
+    demo = load_scenario(REPO_ROOT / "config" / "demo.yaml")
+    return scenario_from_dict({
+        "name": "demo_short", "duration": 4.0, "sim": dict(demo.sim),
+        "controller": dict(demo.controller),
+        "events": [{"t": 0.3, "label": "behind the phantom", "pose": {"xyz": [0.80, 0.0, 0.45]}},
+                   {"t": 2.0, "label": "e_max 1 J", "set": {"e_max": 1.0}},
+                   {"t": 3.0, "label": "return", "pose": {"xyz": [0.35, -0.30, 0.50]}}]})
+
+
 @pytest.fixture(scope="module")
 def dds_demo_summary() -> dict:
-    """The demo's summary over DDS, once for both links: the offline runner's, the torques of a
-    DDS lockstep run bit for bit from its first answered state 1 on (test_experiments), in a
-    tenth of its wall time."""
-    offline = run_offline(load_scenario(REPO_ROOT / "config" / "demo.yaml"),
-                          first_answer_cycle=1, on_progress=lambda _: None)
+    """The short demo's summary over DDS, once for both links: the offline runner's, the
+    torques of a DDS lockstep run bit for bit from its first answered state 1 on
+    (test_experiments), in a tenth of its wall time."""
+    offline = run_offline(short_demo(), first_answer_cycle=1, on_progress=lambda _: None)
     return run_summary(offline.series, offline.event_cycles)
 
 
@@ -327,11 +338,11 @@ def test_the_demo_in_lockstep_over_udp_gives_the_energies_and_limits_of_dds(
     differentiates), so the runs differ by rounding; contact and energies agree to 1e-3 or
     better, through lwr_fri or with the controller as the remote side."""
     isolate_this_process()
-    scenario = load_scenario(REPO_ROOT / "config" / "demo.yaml")
-    result = run_scenario(scenario, tmp_path / link, "lockstep", on_progress=lambda _: None,
+    result = run_scenario(short_demo(), tmp_path / link, "lockstep", on_progress=lambda _: None,
                           link=link)
     udp = run_summary(read_bag(result.bag), result.event_cycles)
     dds = dds_demo_summary
+    assert dds["contact_force_peak_n"] > 100.0  # the arm did press into the phantom
     for s in (dds, udp):
         _limits_hold(s)
     assert udp["events"] == dds["events"]

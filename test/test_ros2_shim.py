@@ -19,6 +19,7 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
+from std_srvs.srv import SetBool
 
 from saip_tools.record import BAG_VERSION, node_name
 from support.rosproc import PYTHON_M, REPO_ROOT, GraphProbe, ProcessGroup, run_command
@@ -32,10 +33,17 @@ PARAM_NODE = 'shim_param_node'
 GAIN_RANGE = FloatingPointRange(from_value=0.0, to_value=10.0, step=0.0)
 
 
+def toggled(request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+    response.success, response.message = request.data, f'data was {request.data}'
+    return response
+
+
 def param_node_main() -> None:
-    """A node declaring ranged doubles 'gain' (only read by tests) and 'limit', and 'weights'."""
+    """A node declaring ranged doubles 'gain' (only read by tests) and 'limit', and 'weights',
+    and serving '~/toggle' (std_srvs/SetBool: success = data)."""
     rclpy.init()
     node = rclpy.create_node(PARAM_NODE)
+    node.create_service(SetBool, '~/toggle', toggled)
     for name in ('gain', 'limit'):
         node.declare_parameter(
             name, 5.0, ParameterDescriptor(description=f'test {name}',
@@ -63,6 +71,22 @@ def param_node(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
         procs.start('param_node', [sys.executable, __file__])
         graph.wait_for_service(f'/{PARAM_NODE}/set_parameters')
         yield PARAM_NODE
+
+
+def test_service_call_prints_the_request_and_the_response_as_ros2cli(param_node: str) -> None:
+    result = ros2('service', 'call', f'/{param_node}/toggle', 'std_srvs/srv/SetBool',
+                  '{data: true}')
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.removeprefix('waiting for service to become available...\n') == (
+        'requester: making request: std_srvs.srv.SetBool_Request(data=True)\n\n'
+        'response:\n'
+        "std_srvs.srv.SetBool_Response(success=True, message='data was True')\n\n")
+    unknown = ros2('service', 'call', f'/{param_node}/toggle', 'std_srvs/srv/SetBool',
+                   '{dat: true}')
+    assert unknown.returncode == 1 and unknown.stderr.startswith('Failed to populate field: dat')
+    absent = ros2('service', 'call', '/nobody/serves', 'std_srvs/srv/Trigger', '--timeout', '0.5')
+    assert absent.returncode == 1
+    assert absent.stderr == 'service /nobody/serves not available after 0.5 s\n'
 
 
 def test_param_get_prints_the_declared_double(param_node: str) -> None:

@@ -12,6 +12,7 @@ command lines work; a system ROS keeps its real ``ros2``. Only these verbs exist
     ros2 bag record ...                   saip_tools record (ros2 run saip_tools record -h)
     ros2 bag info PATH                    rosbags' view of a bag
     ros2 topic list|info|echo|hz|pub ...  tools.ros2_topic (its docstring lists the options)
+    ros2 service call NAME TYPE [VALUES]  tools.ros2_service
 
 Messages follow ros2cli's. One deliberate difference: a failed ``param set`` exits 1 (ros2cli
 prints the failure to stderr but exits 0), so scripts should check the printed result to
@@ -35,6 +36,8 @@ from rclpy.parameter_client import AsyncParameterClient
 from rosbags.rosbag2 import Reader
 
 from saip_tools.record import main as record_main
+from tools.ros2_service import ServiceError
+from tools.ros2_service import service as service_main
 from tools.ros2_topic import TopicError
 from tools.ros2_topic import topic as topic_main
 
@@ -55,6 +58,7 @@ verbs:
   topic list [-t] [-c] | topic info TOPIC [-v]
   topic echo TOPIC [TYPE] [--once] [--field F] [--no-arr] [--no-str] [-l N | -f] [--flow-style]
   topic hz TOPIC [-w WINDOW] | topic pub TOPIC TYPE [VALUES] [-r RATE] [-1 | -t N] [-w N]
+  service call SERVICE TYPE [VALUES] [--timeout S]
 Other ros2 verbs need a system ROS 2 installation."""
 EXIT_FAILURE = 1
 EXIT_USAGE = 2
@@ -325,8 +329,16 @@ def topic(argv: Sequence[str]) -> int:
         return 0
 
 
+def service(argv: Sequence[str]) -> int:
+    """Dispatch `ros2 service call` (tools.ros2_service)."""
+    try:
+        return service_main(argv)
+    except ServiceError as err:
+        raise ShimError(str(err)) from None
+
+
 VERBS: dict[str, Callable[[Sequence[str]], int]] = {
-    'run': run, 'param': param, 'bag': bag, 'topic': topic,
+    'run': run, 'param': param, 'bag': bag, 'topic': topic, 'service': service,
 }
 
 
