@@ -33,10 +33,10 @@ def test_parameter_from_command_line_then_get_and_set(
         graph.wait_for_service(f"/{node}/set_parameters", timeout_s=60.0)
         assert ros2("param", "get", f"/{node}", name) == (0, f"Double value is: {start}\n")
         assert ros2("param", "set", f"/{node}", name, new) == (0, "Set parameter successful\n")
-        assert ros2("param", "get", f"/{node}", name) == (0, f"Double value is: {new}\n")
         code, out = ros2("param", "set", f"/{node}", name, bad)
         assert code != 0 and out.startswith("Setting parameter failed"), out
         assert reason in out
+        # the good value took, and the refused one changed nothing
         assert ros2("param", "get", f"/{node}", name) == (0, f"Double value is: {new}\n")
         assert proc.running(), proc.output()
         assert proc.stop() == 0, proc.output()
