@@ -101,15 +101,23 @@ def test_a_depleted_tank_isolates_its_joint(system: System) -> None:
     assert min(s.tank_energy[0] for s in states) > -1e-3
     assert max(abs(s.tau_tank[1]) for s in depleted) > 0.1  # the other joints still work
 
-    # An operator's refill (~/reset_tanks): every tank back at tank_energy_initial at one cycle
-    initial = [0.06, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0]
-    count = len(system.states)
+    # An operator's refill (~/reset_tanks): every tank back at tank_energy_initial at one cycle.
+    # The test's subscription may trail the loop (lockstep runs as fast as it can): wait for
+    # the first state that shows it, not for a fixed time.
+    initial = np.array([0.06, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0])
+    count, before = len(system.states), system.states.snapshot()[-1].tank_energy[1]
+    assert before < initial[1] - 0.1  # A2's tank was used: a refill shows
     response = system.client.call(Trigger, f"{CONTROLLER}/reset_tanks", Trigger.Request())
     assert response.success, response.message
-    sleep_sim(system.states, 0.2)
-    after = system.states.snapshot()[count:]
-    assert min(s.tank_energy[1] for s in after) < 2.0 - 1e-6  # used again since
-    assert any(list(s.tank_energy) == initial for s in after), "no state shows the refill"
+
+    def refilled() -> SaipState | None:
+        return next((s for s in system.states.snapshot()[count:]
+                     if s.tank_energy[1] > before + 0.1), None)
+
+    first = wait_until(refilled, "a state showing the refill", 30.0)
+    # the refill's own state holds exactly these; should the test's reader have lost it, the
+    # next ones are within a few cycles' flow (about 2 mJ a cycle here)
+    np.testing.assert_allclose(first.tank_energy, initial, atol=1e-2)
     wait_until(lambda: diagnostic_values(system.diagnostics.snapshot()[-1],
                                          "energy tanks")[2]["refills"] == "1",
                "the refill counted in /diagnostics", 30.0)

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from saip_experiments.analysis import Series, read_bag
-from saip_experiments.experiments import EXPERIMENTS, check, tank_balance_error
+from saip_experiments.experiments import EXPERIMENTS, check, held_periods, tank_balance_error
 from saip_experiments.offline import run_offline
 from saip_experiments.runner import run_scenario
 from saip_experiments.scenario import load_scenario, scenario_from_dict
@@ -53,6 +53,9 @@ def test_the_tank_balance_of_an_offline_run_holds_to_rounding() -> None:
     scenario = load_scenario(REPO_ROOT / "config" / "experiments" / "fig6_05_tank_power.yaml")
     run = run_offline(scenario, on_progress=lambda _: None)
     assert tank_balance_error(run.series) <= 1e-9
+    # over the whole run, with the tanks at work (else the balance would hold trivially)
+    assert len(held_periods(run.series)) >= 0.99 * len(run.series["/saip_controller/state"])
+    assert np.ptp(run.series["/saip_controller/state"]["tank_energy"], axis=0).max() > 1e-2
 
 
 def test_an_offline_run_makes_no_cyclic_garbage_and_leaves_the_collector_as_it_was() -> None:
@@ -88,4 +91,5 @@ def test_a_check_records_value_limit_and_verdict() -> None:
 def test_every_experiment_has_its_scenario_file() -> None:
     for experiment in EXPERIMENTS:
         for variant in experiment.variants:
-            assert load_scenario(REPO_ROOT / "config" / "experiments" / f"{variant}.yaml")
+            scenario = load_scenario(REPO_ROOT / "config" / "experiments" / f"{variant}.yaml")
+            assert scenario.name == variant and scenario.duration > 0.0

@@ -80,6 +80,13 @@ class FakeRobot:
         """Key/values of the newest 'inputs' diagnostics status."""
         return diagnostic_values(self.diagnostics.snapshot()[-1], "inputs")[2]
 
+    def fresh_inputs(self) -> dict[str, str]:
+        """The 'inputs' status of a report begun after this call (the second one from now)."""
+        reports = len(self.diagnostics)
+        wait_until(lambda: len(self.diagnostics) > reports + 1, "a fresh /diagnostics",
+                   DIAGNOSTICS_WAIT_S)
+        return self.inputs()
+
     def expect_refused(self, kind: str) -> None:
         """Wait until /diagnostics counts one more refusal of this kind."""
         self.refused[kind] += 1
@@ -149,7 +156,10 @@ def test_reordered_joint_names_are_matched_by_name(robot: FakeRobot) -> None:
     assert list(command.name) == list(JOINT_NAMES)  # answered in the model's order
     assert np.abs(command.effort).max() < 1e-6  # read by position it would pull hard
     assert xyz(state.tool_pose) == pytest.approx(xyz(held.tool_pose), abs=1e-12)
-    assert robot.inputs().get("refused_state_names", "0") == str(robot.refused["state_names"])
+    # and the controller counted no refusal of a state for it: only those the module expected
+    counted = {k: int(v) for k, v in robot.fresh_inputs().items() if k.startswith("refused_state")}
+    assert counted == {f"refused_{k}": n for k, n in robot.refused.items()
+                       if k.startswith("state") and n}
 
 
 def test_out_of_order_stamps_are_refused_and_a_jump_holds_the_pose(robot: FakeRobot) -> None:

@@ -4,6 +4,7 @@ the embedded environment's `ros2` stand-in: each setpoint is confirmed by the co
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 
 import numpy as np
@@ -17,7 +18,7 @@ from saip_experiments.system import sleep_sim
 from support.e2e import System, assert_torques_safe, diagnostic_values, quat, running_system, xyz
 from support.rosproc import PYTHON_M, run_command
 
-START = (0.0, 0.0, 0.0, 1.9, 0.0, -1.2, 0.0)  # [rad], not the sim's start pose
+START = (0.3, 0.2, 0.0, 1.6, 0.0, -1.0, 0.0)  # [rad], away from the sim's start pose
 
 
 @pytest.fixture(scope="module")
@@ -70,12 +71,14 @@ def test_an_unreachable_pose_is_refused_with_the_controllers_reason(system: Syst
 
 
 def test_send_joints_sends_a_trajectory_that_moves_the_target(system: System) -> None:
+    goal = pose_values(RobotModel(urdf_path()).compute(np.array(START), np.zeros(len(START))).H_t0)
+    target_before = xyz(system.states.snapshot()[-1].target_pose)
+    assert math.dist(target_before, goal[:3]) > 0.05  # whatever the tests before it did
     code, out, err = ros2_run("send_joints", *(str(v) for v in START), "--time", "0.5")
     assert code == 0, err
     assert out.startswith(f"joint target taken: {START} rad in 0.5 s"), out
     # Once the trajectory has ended, its last point is the target (the test's own ~/state
     # may trail the tool's view by more than the 0.5 s trajectory: a loaded CI run).
-    goal = pose_values(RobotModel(urdf_path()).compute(np.array(START), np.zeros(len(START))).H_t0)
 
     def at_goal() -> bool:
         shown = system.states.snapshot()[-1].target_pose

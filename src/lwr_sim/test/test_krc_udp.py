@@ -11,8 +11,8 @@ import pinocchio as pin
 import pytest
 
 from lwr_description import JOINT_ARMATURE, TOOL_FRAME, urdf_path
-from lwr_sim.fri import FriLink, Mode
-from lwr_sim.krc_udp import KrcModel, KrcUdpLink
+from lwr_sim.fri import FriLink, InterfaceStatistics, Mode
+from lwr_sim.krc_udp import DRIVES_ON, KrcModel, KrcUdpLink
 from lwr_sim.sim_parameters import SimParameters
 from lwr_sim.world import World
 from saip_common import fri_protocol as fri
@@ -87,8 +87,20 @@ def test_the_measurement_carries_the_state_and_the_link_figures(krc) -> None:
     np.testing.assert_allclose(msr["data"]["msrJntPos"], sample.q, atol=1e-6)
     np.testing.assert_allclose(msr["data"]["msrJntTrq"], sample.tau_msr, rtol=1e-6)
     np.testing.assert_allclose(msr["data"]["gravity"], KrcModel(world).gravity(), rtol=1e-6)
-    stats = fri_link.interface_statistics()
-    assert stats.mode is Mode.MONITOR and int(msr["intf"]["stat"]["missCounter"]) == 0
+    # every link figure is the link's, not a default of the datagram: distinct values each
+    figures = InterfaceStatistics(mode=Mode.COMMAND, quality=fri.FriQuality.OK,
+                                  answer_rate=0.97, latency=4e-4, jitter=1e-4, miss_rate=0.03,
+                                  miss_counter=12)
+    link.prepare((0, 3_000_000), 0.003, sample, figures, braking=False)
+    link.send()
+    msr = fri.decode_msr(remote.recv(65536))
+    assert int(msr["intf"]["state"]) == fri.FriState.COMMAND
+    assert int(msr["intf"]["quality"]) == fri.FriQuality.OK
+    assert int(msr["robot"]["power"]) == DRIVES_ON
+    stat = msr["intf"]["stat"]
+    assert [float(stat[k]) for k in ("answerRate", "latency", "jitter", "missRate")] == \
+        pytest.approx([0.97, 4e-4, 1e-4, 0.03], rel=1e-6)  # float32 on the wire
+    assert int(stat["missCounter"]) == 12
 
 
 def _command(refl: int, flags: fri.CmdFlags, tau: np.ndarray, stiffness: float = 0.0) -> bytes:

@@ -146,13 +146,13 @@ def test_joint_stops_enforce_urdf_position_limits(world: World) -> None:
 def test_brakes_stop_and_hold_the_arm() -> None:
     world = World(SimParameters())
     world.reset(qd0=np.array([0.5, -0.5, 0.5, 0.5, 1.0, 1.0, 1.0]))
-    results = run(world, 1000, braking=True)
+    # a command while braking: the drives are off, it must not act
+    results = run(world, 1000, np.full(7, 5.0), braking=True)
     stopped = next(i for i, r in enumerate(results) if np.abs(r.qd).max() < 1e-3)
     assert stopped < 20  # cycles
     creep = np.abs(results[-1].q - results[stopped].q).max()
     assert creep < 1e-3  # rad over ~1 s, held against gravity without compensation
-    assert all(r.braking for r in results)
-    np.testing.assert_array_equal(results[-1].tau_cmd, 0.0)
+    assert all(not r.tau_cmd.any() for r in results)  # no drive torque in any braked cycle
     np.testing.assert_array_equal(results[-1].tau_gravity, 0.0)
     # the torque sensors see the brakes carrying the arm's weight
     model = pin.buildModelFromUrdf(str(urdf_path()))

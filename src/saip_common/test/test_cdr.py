@@ -404,7 +404,10 @@ def test_saip_state_encoder_refuses_values_it_cannot_write() -> None:
             encoder.encode(0, 0, bad)
     with pytest.raises(ValueError, match="does not fit"):
         encoder.encode(2**31, 0, good)
-    assert encoder.encode(1, 2, good) == encoder.encode(1, 2, good)
+    # and what fits is written: after the names (byte 44), a; b's count, padding, b; p
+    written = encoder.encode(1, 2, good)
+    assert len(written) == 100
+    assert written[44:] == struct.pack("<dI4x2d3d", 1.0, 2, 1.0, 2.0, 0.0, 0.0, 0.0)
 
 
 # --- the decoder: rclpy's fields --------------------------------------------------------------

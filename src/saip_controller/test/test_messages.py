@@ -274,9 +274,16 @@ def test_the_state_message_reports_what_was_sent(robot_model: RobotModel) -> Non
     msg = deserialize_message(state_bytes(robot_model, out, target.H_d0, 2e-4),
                               SaipState)
     assert isinstance(msg, SaipState) and msg.compute_time == 2e-4
+    # every figure and joint array under its own name; the rest by name below, or not sent
+    renamed = {"error_translational": "position_error", "error_rotational": "orientation_error"}
+    # not in ~/state: the dissipation count; the tool-frame wrench goes as spring_wrench (below)
+    not_sent = {"tank_dissipated", "spring_wrench_tool"}
     for name, value in out._asdict().items():
-        if hasattr(msg, name) and np.ndim(value) <= 1:  # figures and joint arrays; not poses
-            np.testing.assert_array_equal(np.asarray(getattr(msg, name)), value, err_msg=name)
+        if name in not_sent or np.ndim(value) > 1:  # poses: below
+            continue
+        field = renamed.get(name, name)
+        assert hasattr(msg, field), f"SaipOutput.{name} is not in ~/state"
+        np.testing.assert_array_equal(np.asarray(getattr(msg, field)), value, err_msg=name)
     np.testing.assert_allclose(pose_to_homogeneous(msg.tool_pose), out.tool_pose, atol=1e-12)
     np.testing.assert_allclose(pose_to_homogeneous(msg.target_pose), target.H_d0, atol=1e-12)
     w = msg.spring_wrench

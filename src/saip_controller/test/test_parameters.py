@@ -79,7 +79,10 @@ def test_bad_values_raise_named_errors(name: str, value: object, reason: str) ->
     with pytest.raises(ParameterError, match=reason) as info:
         apply_changes(SaipParameters(), {name: value})
     assert info.value.name == name
-    assert info.value.value == value or value != value  # noqa: PLR0124 - NaN
+    if isinstance(value, float) and math.isnan(value):
+        assert math.isnan(info.value.value)
+    else:
+        assert info.value.value == value
 
 
 @pytest.mark.parametrize(

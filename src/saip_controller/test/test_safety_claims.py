@@ -5,6 +5,7 @@ book the torque sent. A fixed case reruns the issue's reproduction."""
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
@@ -149,43 +150,52 @@ def cases(draw: st.DrawFn, model: RobotModel) -> Case:
     return Case(changes, span(), v_max * draw(signed()), span(), reference, tau_extra)
 
 
-@settings(max_examples=300, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.too_slow])
-@given(data=st.data())
-def test_every_claim_holds_on_what_is_sent_up_to_the_ceilings(
-    robot_model: RobotModel, data: st.DataObject
-) -> None:
+def test_every_claim_holds_on_what_is_sent_up_to_the_ceilings(robot_model: RobotModel) -> None:
     """A few steps of one controller from a random state (the arm moved by q̇Δt between
     them): each output keeps every claim of `check_step`, and each step books exactly the
-    work of the active torque the previous one sent, ΔH = −τ_tank,k−1 ⊙ Δq − ΔD."""
-    case = data.draw(cases(robot_model))
-    p = apply_changes(SaipParameters(), case.changes)
-    ctrl = SaipController(robot_model, p)
-    reference = None if case.reference is None else JointReference(*case.reference)
-    target = SaipTarget(robot_model.compute(case.q_target, np.zeros(N)).H_t0, reference)
-    q, qd = case.q, case.qd
-    q_last, before = q, None
-    for _ in range(STEPS):
-        out = ctrl.step(q, qd, target, DT, case.tau_extra)
-        check_step(out, qd, robot_model.compute(q, qd).G, p, ctrl.torque_limit)
-        for what, seen in (  # `--hypothesis-show-statistics`: the cases are exercised
-            ("torque limits clipped", out.torque_saturated.any()),
-            ("power clamp acted", out.power_scale < 1.0),
-            ("a tank at or below ε", out.tank_depleted.any()),
-            ("λ < 1", out.stiffness_scale < 1.0),
-            ("T_K > E_max", out.energy_kinetic > p.e_max),
-            ("V_P_init < 0", out.energy_potential_initial < 0.0),
-        ):
-            if seen:
-                event(what)
-        if before is not None and p.tanks_enabled:
-            np.testing.assert_allclose(
-                out.tank_energy - before.tank_energy,
-                -before.tau_tank * (q - q_last)
-                - (out.tank_dissipated - before.tank_dissipated),
-                rtol=0.0, atol=1e-9 * max(1.0, float(np.abs(before.tank_energy).max())))
-        q_last, before = q, out
-        q = q + DT * qd
+    work of the active torque the previous one sent, ΔH = −τ_tank,k−1 ⊙ Δq − ΔD. The cases
+    where check_step has a limit at work to check each come up in some examples."""
+    seen: Counter[str] = Counter()
+
+    @settings(max_examples=300, deadline=None, derandomize=True,
+              suppress_health_check=[HealthCheck.too_slow])
+    @given(data=st.data())
+    def examples(data: st.DataObject) -> None:
+        case = data.draw(cases(robot_model))
+        p = apply_changes(SaipParameters(), case.changes)
+        ctrl = SaipController(robot_model, p)
+        reference = None if case.reference is None else JointReference(*case.reference)
+        target = SaipTarget(robot_model.compute(case.q_target, np.zeros(N)).H_t0, reference)
+        q, qd = case.q, case.qd
+        q_last, before = q, None
+        for _ in range(STEPS):
+            out = ctrl.step(q, qd, target, DT, case.tau_extra)
+            check_step(out, qd, robot_model.compute(q, qd).G, p, ctrl.torque_limit)
+            for what, happened in (
+                ("torque limits clipped", out.torque_saturated.any()),
+                ("power clamp acted", p.power_limit_enabled and out.power_scale < 1.0),
+                ("a tank at or below ε", out.tank_depleted.any()),
+                ("λ < 1", out.stiffness_scale < 1.0),
+                ("T_K > E_max", p.energy_limit_enabled and out.energy_kinetic > p.e_max),
+                ("V_P_init < 0", out.energy_potential_initial < 0.0),
+            ):
+                if happened:
+                    event(what)  # `--hypothesis-show-statistics` shows how often
+                    seen[what] += 1
+            if before is not None and p.tanks_enabled:
+                np.testing.assert_allclose(
+                    out.tank_energy - before.tank_energy,
+                    -before.tau_tank * (q - q_last)
+                    - (out.tank_dissipated - before.tank_dissipated),
+                    rtol=0.0, atol=1e-9 * max(1.0, float(np.abs(before.tank_energy).max())))
+            q_last, before = q, out
+            q = q + DT * qd
+
+    examples()
+    # the branches of check_step that check a limit at work came up (tens of times each)
+    missing = [what for what in ("torque limits clipped", "power clamp acted", "T_K > E_max")
+               if not seen[what]]
+    assert not missing, f"never exercised: {missing} (seen: {dict(seen)})"
 
 
 def test_issue_16_reproduction_sends_no_more_than_p_max(robot_model: RobotModel) -> None:

@@ -65,7 +65,7 @@ def check(name: str, value: float, limit: float, above: bool = False) -> Check:
 # --- quantities read from a run's series ---------------------------------------------------
 
 
-def _held_periods(series: dict[str, Series]) -> list[tuple[int, np.ndarray]]:
+def held_periods(series: dict[str, Series]) -> list[tuple[int, np.ndarray]]:
     """The periods k−1 → k over which the torque of state k−1 was held: (k's index in
     ``~/state``, q(k) − q(k−1) [rad]), for consecutive cycles whose joint states are both in."""
     state, joints = series[STATE], series["/joint_states"]
@@ -83,7 +83,7 @@ def tank_balance_error(series: dict[str, Series]) -> float:
     """
     state = series[STATE]
     worst = 0.0
-    for i, dq in _held_periods(series)[1:]:  # the controller's first step books nothing
+    for i, dq in held_periods(series)[1:]:  # the controller's first step books nothing
         dH = state["tank_energy"][i] - state["tank_energy"][i - 1]
         worst = max(worst, float(np.abs(dH + state["tau_tank"][i - 1] * dq).max()))
     return worst
@@ -99,7 +99,7 @@ def joint_work(series: dict[str, Series], t_from: float = 0.0) -> np.ndarray:
     """
     state = series[STATE]
     work = np.zeros(state["tau_tank"].shape[1])
-    for i, dq in _held_periods(series):
+    for i, dq in held_periods(series):
         if state.t[i - 1] >= t_from - 1e-9:
             work += state["tau_tank"][i - 1] * dq
     return work
