@@ -580,6 +580,19 @@ def test_corrupted_bytes_are_refused_or_read_as_what_they_say(data: st.DataObjec
             outside(ref, options, len(ref))
 
 
+def test_a_corrupted_double_is_read_as_what_the_bytes_say() -> None:
+    """The reading branch of the property above, for certain: a flipped bit of a payload
+    double is data, not an error (the last 8 bytes of VALID are effort[2], 9.0)."""
+    buf = bytearray(VALID)
+    buf[-3] ^= 0x10
+    expected = struct.unpack_from("<d", buf, len(buf) - 8)[0]
+    assert expected != 9.0
+    for decode in (decode_joint_state, JointStateDecoder(("a", "bc", "déf")).decode):
+        view = decode(bytes(buf))
+        assert list(view.effort) == [7.0, 8.0, expected]
+        assert list(view.position) == [1.0, 2.0, 3.0]
+
+
 def patched(offset: int, fmt: str, *values: object) -> bytes:
     """VALID with values packed at offset."""
     buf = bytearray(VALID)
