@@ -152,7 +152,6 @@ def test_the_bag_of_a_run_holds_every_message(system: System, tmp_path: Path) ->
     assert common[0] == common[1] == common[2] and len(common[0]) > 900
 
 
-
 def test_realtime_loop_answers_pauses_steps_and_writes_its_record(tmp_path: Path) -> None:
     """The realtime cycle thread takes commands itself; pause/step and the record still work."""
     isolate_this_process()

@@ -218,4 +218,3 @@ def _address(name: str, host: str, port: int) -> tuple[str, int]:
         return socket.gethostbyname(host), port
     except OSError as exc:
         raise ParameterError(name, host, f"not a resolvable host: {exc}") from exc
-

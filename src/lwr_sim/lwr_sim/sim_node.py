@@ -486,7 +486,6 @@ def _due(cycle: int, decimation: int, phase: int) -> bool:
     return decimation > 0 and cycle % decimation == phase % decimation
 
 
-
 def _lockstep_runs_flat_out(node: LwrSimNode) -> str | None:
     return "clock_mode lockstep runs as fast as the controller answers" if node.lockstep else None
 
