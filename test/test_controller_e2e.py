@@ -101,23 +101,19 @@ def test_a_depleted_tank_isolates_its_joint(system: System) -> None:
     assert min(s.tank_energy[0] for s in states) > -1e-3
     assert max(abs(s.tau_tank[1]) for s in depleted) > 0.1  # the other joints still work
 
-    # An operator's refill (~/reset_tanks): every tank back at tank_energy_initial at one cycle.
-    # The test's subscription may trail the loop (lockstep runs as fast as it can): wait for
-    # the first state that shows it, not for a fixed time.
-    initial = np.array([0.06, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0])
-    count, before = len(system.states), system.states.snapshot()[-1].tank_energy[1]
-    assert before < initial[1] - 0.1  # A2's tank was used: a refill shows
+    # An operator's refill (~/reset_tanks), with the simulator paused: the next cycle's state
+    # shows every tank at tank_energy_initial, exactly (that step books nothing), and the one
+    # before did not.
+    initial = [0.06, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0]
+    system.client.sim("pause", True)
+    count = settled(system.states)
+    assert list(system.states.snapshot()[-1].tank_energy) != initial
     response = system.client.call(Trigger, f"{CONTROLLER}/reset_tanks", Trigger.Request())
     assert response.success, response.message
-
-    def refilled() -> SaipState | None:
-        return next((s for s in system.states.snapshot()[count:]
-                     if s.tank_energy[1] > before + 0.1), None)
-
-    first = wait_until(refilled, "a state showing the refill", 30.0)
-    # the refill's own state holds exactly these; should the test's reader have lost it, the
-    # next ones are within a few cycles' flow (about 2 mJ a cycle here)
-    np.testing.assert_allclose(first.tank_energy, initial, atol=1e-2)
+    system.client.sim("step")
+    refilled = system.client.wait_for_messages(system.states, count + 1)[count]
+    assert list(refilled.tank_energy) == initial
+    system.client.sim("pause", False)
     wait_until(lambda: diagnostic_values(system.diagnostics.snapshot()[-1],
                                          "energy tanks")[2]["refills"] == "1",
                "the refill counted in /diagnostics", 30.0)
