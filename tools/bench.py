@@ -77,7 +77,14 @@ from saip_experiments.processes import (
     rt_permitted,
     rt_prefix,
 )
-from saip_experiments.runner import LINKS, direct_args, free_udp_ports, krc_args, recorder_node
+from saip_experiments.runner import (
+    LINKS,
+    LOOP_TOPICS,
+    direct_args,
+    free_udp_ports,
+    krc_args,
+    recorder_node,
+)
 from saip_experiments.scenario import load_scenario
 from saip_experiments.system import SystemClient
 from saip_msgs.msg import SaipState
@@ -96,7 +103,6 @@ TARGETS = {"command_mode_fraction": 0.999, "state_rate_hz": 999.5, "late_fractio
            "offline_real_time_factor": 10.0}
 CLK_TCK = os.sysconf("SC_CLK_TCK")
 CYCLE_NS = 1_000_000
-BAG_TOPICS = ("/joint_states", "/torque_command", "/saip_controller/state")
 OFFLINE_RUNS = 5  # after the first (`run_offline_demo`)
 
 
@@ -185,13 +191,13 @@ def read_bag(bag: Path) -> tuple[np.ndarray, dict[str, object]]:
     """``compute_time`` [µs] of every ``~/state``, and what the bag lost: the simulator's
     states must be contiguous (one per 1 ms cycle), and every state the controller answered
     must have both its command and its ``~/state`` recorded."""
-    compute, stamps = [], {topic: [] for topic in BAG_TOPICS}
+    compute, stamps = [], {topic: [] for topic in LOOP_TOPICS}
     reader = Bag(bag)
-    for message in reader.messages(BAG_TOPICS):
+    for message in reader.messages(LOOP_TOPICS):
         stamps[message.topic].append(header_stamp_ns(message.data))
         if message.topic == "/saip_controller/state":
             compute.append(reader.decode(message).compute_time)
-    states, commands, saip = (np.unique(stamps[t]) for t in BAG_TOPICS)
+    states, commands, saip = (np.unique(stamps[t]) for t in LOOP_TOPICS)
     if not (states.size and commands.size and saip.size):
         raise RuntimeError(f"{bag}: a loop topic was not recorded: "
                            f"{ {t: len(v) for t, v in stamps.items()} }")
@@ -229,7 +235,7 @@ def run_system(out: Path, duration_s: float, rt: bool, record_all: bool,
     record_file.unlink(missing_ok=True)
     env = ros_env(101 + os.getpid() % 100)
     os.environ.update(env)
-    topics = ["-a"] if record_all else list(BAG_TOPICS)
+    topics = ["-a"] if record_all else list(LOOP_TOPICS)
     with ProcessGroup(out / "logs", os.environ) as procs, SystemClient("bench_driver") as client:
         sim_cpu, controller_cpu = loop_cpus
         if remote_cpu is None:

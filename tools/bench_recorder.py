@@ -36,8 +36,9 @@ from sensor_msgs.msg import JointState
 
 from saip_common.hot_loop import PUBLISH_QOS
 from saip_experiments.processes import ProcessGroup
+from saip_experiments.runner import LOOP_TOPICS
 from saip_msgs.msg import SaipState, TorqueCommand
-from tools.bench import BAG_TOPICS, cpu_and_rss, ros_env
+from tools.bench import cpu_and_rss, ros_env
 
 ROOT = Path(__file__).resolve().parents[1]
 JOINTS = [f"lwr_joint_{i}" for i in range(1, 8)]
@@ -60,7 +61,7 @@ def publish_main(rate_hz: float, seconds: float) -> None:
     node = rclpy.create_node("bench_recorder_publisher")
     messages = loop_messages()
     publishers = [node.create_publisher(type(m), t, PUBLISH_QOS)
-                  for m, t in zip(messages, BAG_TOPICS, strict=True)]
+                  for m, t in zip(messages, LOOP_TOPICS, strict=True)]
     while min(p.get_subscription_count() for p in publishers) < 1:
         time.sleep(0.05)
     time.sleep(0.5)  # the recorder's start-up (discovery, first flush) is not the load
@@ -98,8 +99,8 @@ class Result:
 
     def line(self) -> str:
         """The figures as one printed line."""
-        messages = self.sent_per_topic * len(BAG_TOPICS)
-        lost = sum(self.sent_per_topic - self.recorded.get(t, 0) for t in BAG_TOPICS)
+        messages = self.sent_per_topic * len(LOOP_TOPICS)
+        lost = sum(self.sent_per_topic - self.recorded.get(t, 0) for t in LOOP_TOPICS)
         return (f"{self.recorder}: CPU {100 * self.cpu_s / self.wall_s:.1f} % of one core, "
                 f"{1e6 * self.cpu_s / messages:.1f} µs per message; "
                 f"{messages} messages ({messages / self.publish_s:.0f}/s), lost {lost}; "
@@ -113,7 +114,7 @@ def measure(recorder: Path, storage: str, rate_hz: float, seconds: float, out: P
     env = {**os.environ, **ros_env(101 + os.getpid() % 100)}
     with ProcessGroup(out, env) as procs:
         rec = procs.start("recorder", [sys.executable, str(recorder), "-o", str(bag),
-                                       "-s", storage, *BAG_TOPICS])
+                                       "-s", storage, *LOOP_TOPICS])
         pub = procs.start("publisher", [sys.executable, "-m", "tools.bench_recorder",
                                         "--publish", "--rate", str(rate_hz),
                                         "--duration", str(seconds)])

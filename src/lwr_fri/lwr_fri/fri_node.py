@@ -45,6 +45,7 @@ from saip_common.hot_loop import (
 from saip_common.joint_order import JointNamesError, JointOrder
 from saip_common.ros import ParameterBinding
 from saip_common.stamps import NS_PER_S, stamp_ns
+from saip_common.values import all_finite
 from saip_msgs.msg import LinkStatus, TorqueCommand
 
 NODE_NAME = "lwr_fri"
@@ -170,7 +171,7 @@ class LwrFriNode(Node):
                 except JointNamesError as exc:
                     self._reject(str(exc))
                     continue
-                if not np.all(np.isfinite(tau)):
+                if not all_finite(tau):
                     self._reject("not finite")
                     continue
                 self._answered_stamp = stamp
