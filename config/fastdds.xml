@@ -19,8 +19,16 @@ but two nodes started together reached command mode after 1.4-4.0 s instead of 1
 (most likely a node still starting up fails so short a check; not traced), so it was not
 kept.
 The rest is the default: shared memory on this host (512 KiB segments; 4 MiB made the live
-loop no better and, in 4 of 4 A/B pairs, its late cycles more), UDPv4 for discovery and
-other hosts.
+loop no better and, in 4 of 4 A/B pairs, its late cycles more), and Fast DDS' built-in
+transports beside it: UDPv4 for discovery and other hosts. With
+ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (env.sh's default) rmw_fastrtps replaces the built-in
+ones by its own shared memory and a UDPv4 transport that reaches 32 participants on this host;
+a UDPv4 transport of this profile's own came on top of that one, and every announcement went
+out over both (64 datagrams instead of 32). A fresh participant sends its first announcement
+before it listens, and the answers that come back meanwhile are lost: a process started beside
+running ones then waits for their next periodic announcement (up to 3 s). With two UDPv4
+transports that was about half of the starts, with one about one in five (docs/performance.md,
+"Discovery: one UDP transport").
 
 Participants announce themselves at Fast DDS' default period (3 s). A shorter one (1 s) matched
 processes started beside running ones faster (0.2-0.9 s instead of up to 2.9 s), but under
@@ -46,18 +54,13 @@ remove every port file no live process maps, before each system they start).
       <type>SHM</type>
       <port_queue_capacity>8192</port_queue_capacity>
     </transport_descriptor>
-    <transport_descriptor>
-      <transport_id>saip_udp</transport_id>
-      <type>UDPv4</type>
-    </transport_descriptor>
   </transport_descriptors>
   <participant profile_name="saip_participant" is_default_profile="true">
     <rtps>
       <userTransports>
         <transport_id>saip_shm</transport_id>
-        <transport_id>saip_udp</transport_id>
       </userTransports>
-      <useBuiltinTransports>false</useBuiltinTransports>
+      <useBuiltinTransports>true</useBuiltinTransports>
     </rtps>
   </participant>
   <data_writer profile_name="/saip_controller/target_pose">

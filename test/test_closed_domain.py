@@ -70,6 +70,25 @@ def test_env_sh_names_the_workspaces_fastdds_profile_unless_one_is_set() -> None
     assert sourced(PROFILES_VARIABLE, '/etc/mine.xml') == '/etc/mine.xml'
 
 
+FASTDDS_NS = {'p': 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles'}
+
+
+def test_the_profile_adds_shared_memory_only_and_keeps_the_builtin_transports() -> None:
+    """With LOCALHOST, rmw_fastrtps adds a UDPv4 transport of its own (32 peers on this
+    host); one of the profile's beside it sent every announcement twice and made a fresh
+    process miss its peers' answers more often (docs/performance.md, "Discovery: one UDP
+    transport"). With SUBNET the built-in transports are the UDPv4 that reaches other hosts."""
+    root = ET.parse(REPO_ROOT / 'config' / 'fastdds.xml').getroot()
+    kinds = {d.findtext('p:transport_id', namespaces=FASTDDS_NS): d.findtext('p:type',
+             namespaces=FASTDDS_NS) for d in root.iterfind('.//p:transport_descriptor',
+                                                           FASTDDS_NS)}
+    rtps = root.find("p:participant[@is_default_profile='true']/p:rtps", FASTDDS_NS)
+    assert rtps is not None
+    used = [t.text for t in rtps.iterfind('p:userTransports/p:transport_id', FASTDDS_NS)]
+    assert used and {kinds[t] for t in used} == {'SHM'}, (used, kinds)
+    assert rtps.findtext('p:useBuiltinTransports', namespaces=FASTDDS_NS) == 'true'
+
+
 def test_the_runner_keeps_discovery_local_unless_opened(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.delenv('ROS_AUTOMATIC_DISCOVERY_RANGE', raising=False)
     apply_workspace_dds_defaults()
