@@ -79,9 +79,10 @@ def test_the_profile_adds_shared_memory_only_and_keeps_the_builtin_transports() 
     process miss its peers' answers more often (docs/performance.md, "Discovery: one UDP
     transport"). With SUBNET the built-in transports are the UDPv4 that reaches other hosts."""
     root = ET.parse(REPO_ROOT / 'config' / 'fastdds.xml').getroot()
-    kinds = {d.findtext('p:transport_id', namespaces=FASTDDS_NS): d.findtext('p:type',
-             namespaces=FASTDDS_NS) for d in root.iterfind('.//p:transport_descriptor',
-                                                           FASTDDS_NS)}
+    kinds = {}  # transport_id -> type
+    for descriptor in root.iterfind('.//p:transport_descriptor', FASTDDS_NS):
+        kinds[descriptor.findtext('p:transport_id', namespaces=FASTDDS_NS)] = (
+            descriptor.findtext('p:type', namespaces=FASTDDS_NS))
     rtps = root.find("p:participant[@is_default_profile='true']/p:rtps", FASTDDS_NS)
     assert rtps is not None
     used = [t.text for t in rtps.iterfind('p:userTransports/p:transport_id', FASTDDS_NS)]
