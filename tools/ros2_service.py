@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import time
 from typing import TYPE_CHECKING, Any
 
 import rclpy
@@ -62,10 +63,9 @@ def service_call(args: argparse.Namespace) -> int:
         client = node.create_client(srv, args.service_name)
         if not client.service_is_ready():
             print('waiting for service to become available...', flush=True)
-            waited = 0.0
+            give_up = None if args.timeout is None else time.monotonic() + args.timeout
             while not client.wait_for_service(timeout_sec=WAIT_STEP_S):
-                waited += WAIT_STEP_S
-                if args.timeout is not None and waited >= args.timeout:
+                if give_up is not None and time.monotonic() >= give_up:
                     msg = f'service {args.service_name} not available after {args.timeout:g} s'
                     raise ServiceError(msg)
         print(f'requester: making request: {request!r}\n', flush=True)

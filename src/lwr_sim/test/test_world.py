@@ -152,6 +152,7 @@ def test_brakes_stop_and_hold_the_arm() -> None:
     assert stopped < 20  # cycles
     creep = np.abs(results[-1].q - results[stopped].q).max()
     assert creep < 1e-3  # rad over ~1 s, held against gravity without compensation
+    assert all(r.braking for r in results)
     assert all(not r.tau_cmd.any() for r in results)  # no drive torque in any braked cycle
     np.testing.assert_array_equal(results[-1].tau_gravity, 0.0)
     # the torque sensors see the brakes carrying the arm's weight
