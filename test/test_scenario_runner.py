@@ -28,7 +28,9 @@ from support.rosproc import REPO_ROOT, isolate_this_process
 SHORT = {
     "name": "short",
     "duration": 1.2,
-    "sim": {"scene_file": str(REPO_ROOT / "config" / "scene.yaml")},
+    # lockstep_timeout: a state whose answer the simulator waited for in vain would add a
+    # minute to the run (test_a_lockstep_run_waits_for_no_answer_in_vain)
+    "sim": {"scene_file": str(REPO_ROOT / "config" / "scene.yaml"), "lockstep_timeout": 60.0},
     "controller": {"e_max": 2.0},
     "events": [
         {"t": 0.4, "label": "go", "pose": {"xyz": [0.45, -0.2, 0.45]}},
@@ -133,6 +135,13 @@ def test_a_lockstep_run_applies_events_at_their_cycle_and_reports_from_the_bag(
     assert summary["energy_total_peak_over_e_max_j"] == pytest.approx(over.max())
     for name in [*summary["files"]["plots"], *summary["files"]["pictures"]]:
         assert (result.out_dir / name).stat().st_size > 1000
+
+
+def test_a_lockstep_run_waits_for_no_answer_in_vain(lockstep_run: RunResult) -> None:
+    """State 0 goes out as the simulator starts, before the controller listens: the run's
+    first step closes that cycle at once, not after lockstep_timeout; every later state is
+    answered."""
+    assert lockstep_run.wall_time_s < SHORT["sim"]["lockstep_timeout"]
 
 
 # A moving reference (one trajectory, sampled by the controller) that swings the tool into

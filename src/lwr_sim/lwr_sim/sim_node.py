@@ -11,7 +11,8 @@ drifts):
    controller computes, off the loop's critical chain (in lockstep, which publishes every
    topic every cycle, they were a large part of it: docs/performance.md);
 2. the cycle thread takes commands itself (`HotSubscription`) until the answer is in, or
-   until the cycle's deadline at the latest; then ``/clock`` goes out (every
+   until the cycle's deadline at the latest, polling for the first ``answer_poll`` seconds
+   (`lwr_sim.answer_wait`); then ``/clock`` goes out (every
    ``clock_decimation`` cycles), where it always went: a controller with ``use_sim_time``
    reads it, and its executor's callback then runs after the controller has answered, not
    as the state arrives (the reason; this placement was not measured apart);
@@ -60,6 +61,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
 from lwr_description import BASE_FRAME
+from lwr_sim.answer_wait import wait_for_answer
 from lwr_sim.fri import CommandVerdict, CycleDecision, Mode, reported
 from lwr_sim.krc_udp import Command, KrcUdpLink
 from lwr_sim.loop_record import LoopRecord
@@ -101,6 +103,8 @@ class LwrSimNode(Node):
         self._running = threading.Event()
         self._running.set()
         self._paused = False
+        self._answered = False  # the last closed cycle's state was answered: poll for the next
+        self._unheard = False  # lockstep: state 0 went out with no reader matched
         self._steps_requested = 0
         self._stop = threading.Event()
         self._krc = (KrcUdpLink(p, self._world, warn=self._warn_throttled)
@@ -207,7 +211,8 @@ class LwrSimNode(Node):
                     deadline = time.monotonic() + period  # no catch-up burst after a pause
                     continue
                 if self.lockstep:
-                    self._take_answer(time.monotonic() + self._params.current.lockstep_timeout)
+                    wait_s = 0.0 if self._unheard else self._params.current.lockstep_timeout
+                    self._take_answer(time.monotonic() + wait_s)
                     decision = self._close_cycle()
                 else:
                     self._take_answer(deadline)
@@ -231,16 +236,23 @@ class LwrSimNode(Node):
 
     def _take_answer(self, until: float) -> None:
         """Take commands until the one answering the pending state is in, or until the
-        monotonic time ``until``; then publish ``/clock`` if due."""
-        while True:
-            msg = self._take(until - time.monotonic())
-            if msg is not None:
-                if self._on_command(msg, self._link_time()):
-                    break
-            elif time.monotonic() >= until or self._stop.is_set() or not self.context.ok():
-                break
+        monotonic time ``until``; then publish ``/clock`` if due. In real time the first
+        ``answer_poll`` seconds poll (`lwr_sim.answer_wait`), if the last state was answered:
+        a simulator nobody answers does not spin. (Lockstep sleeps: a 4 s lockstep demo took
+        as long with the poll as without, docs/performance.md.)"""
+        poll_s = (self._params.current.answer_poll
+                  if self._answered and not self.lockstep else 0.0)
+        wait_for_answer(self._take, self._accept, until, min(until, time.monotonic() + poll_s),
+                        self._stopped)
         if _due(self._sim.cycle, self._params.current.clock_decimation, 1):
             self._pub_clock.publish(Clock(clock=self._stamp_msg()))
+
+    def _accept(self, msg: bytes) -> bool:
+        """One taken command to the link; True if it answers the pending state."""
+        return self._on_command(msg, self._link_time())
+
+    def _stopped(self) -> bool:
+        return self._stop.is_set() or not self.context.ok()
 
     def _take_repeats(self, until: float) -> None:
         """Sleep until the slot (monotonic ``until``), then take what else came: repeated or
@@ -264,6 +276,7 @@ class LwrSimNode(Node):
         """Close the cycle and step the physics with the torque the link decides (`SimCycle`)."""
         with self._lock:
             decision = self._sim.close(self._link_time())
+            self._answered = decision.answered
             self._observation = self._observe_if_needed()
             if self._krc is not None:
                 self._prepare_datagram()
@@ -307,6 +320,13 @@ class LwrSimNode(Node):
             if self._krc is not None:  # the loop's datagram first, the observers' copy after
                 self._krc.send()
         self._pub_state.publish(self._state_encoder.encode(*stamp, r.q, r.qd, r.tau_msr))
+        if self.lockstep and self._krc is None:
+            # State 0 goes out as the node starts: if no reader was matched yet, nobody can
+            # answer it, and its cycle is not waited for (the first ~/step of a run took
+            # lockstep_timeout, 1 s). Later states wait as ever, read or not: the simulated
+            # time of a lockstep system does not run ahead of a controller still starting.
+            self._unheard = (self._sim.cycle == 0
+                             and self._pub_state.get_subscription_count() == 0)
         if self._record_base is not None and not self.lockstep:
             self.record.state_sent(now)
         self._publish_observers()

@@ -54,6 +54,14 @@ class SimParameters:
     lockstep_timeout: float = _param(
         1.0, _D, "s", "lockstep: wall time to wait for a command before the cycle counts as "
         "missed.", minimum=0.001, maximum=60.0, read_only=False)
+    answer_poll: float = _param(
+        0.0004, _D, "s", "realtime: how long after a state the cycle thread polls for its "
+        "answer (yielding the CPU between polls) before it sleeps on it, while the controller "
+        "answers (not after an unanswered state): the answer comes within a few hundred µs, "
+        "and a CPU that halted meanwhile costs this VM tens of µs to wake, with its caches "
+        "(docs/performance.md, \"The simulator polls for its answer\"); the poll costs CPU "
+        "only while the answer is on its way. 0: sleep at once.",
+        minimum=0.0, maximum=0.001, read_only=False)
     gravity_by_robot: bool = _param(
         True, _B, "", "Add G(q) to the commanded torque, as the KRC does under FRI torque "
         "control; the sum saturates at the axis effort limits.")
