@@ -10,14 +10,18 @@ best-effort ones (/clock) for good, reliable ones until the writer repairs them,
 second or more later, and a recorder stamps them there (docs/performance.md, "The recorder's
 transport"). 8192 messages hold a stall of about two seconds of what the demo records in
 real time (about 3 600 messages a second).
-The shared-memory ports' health check keeps Fast DDS' 1 s timeout. Fast DDS (2.14) checks a
-port's listeners whenever a process first sends to it (a new reader, a new participant), can
-fail the check on a healthy idle port, and then sleeps a third of the timeout in the sending
-thread: for a publish, the loop's own, 333 ms (eProsima/Fast-DDS#6535, fixed upstream after
-2.14; docs/performance.md, "A third of a second"). At 20 ms no demo stalled for it any more,
-but two nodes started together reached command mode after 1.4-4.0 s instead of 1.1-1.6 s
-(most likely a node still starting up fails so short a check; not traced), so it was not
-kept.
+The shared-memory ports' health check times out after 90 ms instead of Fast DDS' 1 s. Fast
+DDS (2.14) checks a port's listeners whenever a process first sends to it (a new reader, a
+new participant). An idle listener proves itself alive only when its timed wait expires
+(every third of the timeout), so the check can fail on a healthy idle port; the sender then
+sleeps a third of the timeout in the sending thread, holding the transport's lock: for the
+simulator, its cycle stood still for 333 ms (eProsima/Fast-DDS#6535, fixed upstream after
+2.14; docs/performance.md, "A third of a second"). That came in 4 of 12 starts of the loop
+with the default and in none of 12 with 90 ms (the longest cycle 2.7 ms), and two nodes
+started together by hand reached command mode as soon (1.27-2.17 s, median 1.55, against
+1.38-2.03 s, median 1.82). At 20 ms they came later (1.4-4.0 s): a node that is starting
+(imports, mlockall) answered so short a check too late (docs/performance.md, "The health
+check at 90 ms").
 The rest is the default: shared memory on this host (512 KiB segments; 4 MiB made the live
 loop no better and, in 4 of 4 A/B pairs, its late cycles more), and Fast DDS' built-in
 transports beside it: UDPv4 for discovery and other hosts. With
@@ -53,6 +57,7 @@ remove every port file no live process maps, before each system they start).
       <transport_id>saip_shm</transport_id>
       <type>SHM</type>
       <port_queue_capacity>8192</port_queue_capacity>
+      <healthy_check_timeout_ms>90</healthy_check_timeout_ms>
     </transport_descriptor>
   </transport_descriptors>
   <participant profile_name="saip_participant" is_default_profile="true">

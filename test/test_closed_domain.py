@@ -90,6 +90,18 @@ def test_the_profile_adds_shared_memory_only_and_keeps_the_builtin_transports() 
     assert rtps.findtext('p:useBuiltinTransports', namespaces=FASTDDS_NS) == 'true'
 
 
+def test_the_profile_shortens_the_shared_memory_health_check() -> None:
+    """A failed check of a healthy idle port sleeps a third of the timeout in the sending
+    thread (Fast DDS 2.14): the simulator's cycle stood still 333 ms at the default 1 s; at
+    20 ms, nodes still starting failed the check (docs/performance.md, "The health check at
+    90 ms")."""
+    root = ET.parse(REPO_ROOT / 'config' / 'fastdds.xml').getroot()
+    (shm,) = [d for d in root.iterfind('.//p:transport_descriptor', FASTDDS_NS)
+              if d.findtext('p:type', namespaces=FASTDDS_NS) == 'SHM']
+    timeout_ms = int(shm.findtext('p:healthy_check_timeout_ms', namespaces=FASTDDS_NS) or 1000)
+    assert timeout_ms > 20 and timeout_ms / 3 <= 30, timeout_ms
+
+
 def test_the_runner_keeps_discovery_local_unless_opened(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.delenv('ROS_AUTOMATIC_DISCOVERY_RANGE', raising=False)
     apply_workspace_dds_defaults()
