@@ -34,10 +34,13 @@ running ones then waits for their next periodic announcement (up to 3 s). With t
 transports that was about half of the starts, with one about one in five (docs/performance.md,
 "Discovery: one UDP transport").
 
-Participants announce themselves at Fast DDS' default period (3 s). A shorter one (1 s) matched
-processes started beside running ones faster (0.2-0.9 s instead of up to 2.9 s), but under
-SCHED_FIFO the simulator's state publish then blocked for 334 ms at its first periodic
-announcement, in most starts (docs/performance.md, "Discovery").
+Participants announce themselves every second instead of Fast DDS' 3 s: a process started
+beside running ones that lost their first answers (above) waits for their next announcement.
+At 1 s with the 1 s health check, the simulator's state publish, under SCHED_FIFO, blocked
+for 334 ms at its first announcement in most starts (that was the health check; reverted on
+2026-12-20); with the 90 ms check, no start of 6 stalled, and the three modules of tests that
+start most fresh processes took 102.5 and 90.6 s against 133.2 and 123.2 s with 3 s
+(docs/performance.md, "Announcements every second again").
 
 The setpoint topics' writers send a heartbeat every 50 ms instead of every 3 s (the profiles
 named after the topics, which rmw_fastrtps looks up for each publisher). A reliable reader
@@ -66,6 +69,14 @@ remove every port file no live process maps, before each system they start).
         <transport_id>saip_shm</transport_id>
       </userTransports>
       <useBuiltinTransports>true</useBuiltinTransports>
+      <builtin>
+        <discovery_config>
+          <leaseAnnouncement>
+            <sec>1</sec>
+            <nanosec>0</nanosec>
+          </leaseAnnouncement>
+        </discovery_config>
+      </builtin>
     </rtps>
   </participant>
   <data_writer profile_name="/saip_controller/target_pose">

@@ -102,6 +102,18 @@ def test_the_profile_shortens_the_shared_memory_health_check() -> None:
     assert timeout_ms > 20 and timeout_ms / 3 <= 30, timeout_ms
 
 
+def test_the_profile_announces_every_second() -> None:
+    """A fresh process that lost its peers' first answers (Fast DDS' race, docs/performance.md)
+    waits for their next announcement: at most a second, not Fast DDS' 3 s."""
+    root = ET.parse(REPO_ROOT / 'config' / 'fastdds.xml').getroot()
+    period = root.find("p:participant[@is_default_profile='true']/p:rtps/p:builtin/"
+                       "p:discovery_config/p:leaseAnnouncement", FASTDDS_NS)
+    assert period is not None
+    seconds = int(period.findtext('p:sec', namespaces=FASTDDS_NS)) + int(
+        period.findtext('p:nanosec', default='0', namespaces=FASTDDS_NS)) * 1e-9
+    assert 0 < seconds <= 1.0, seconds
+
+
 def test_the_runner_keeps_discovery_local_unless_opened(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.delenv('ROS_AUTOMATIC_DISCOVERY_RANGE', raising=False)
     apply_workspace_dds_defaults()
