@@ -30,7 +30,7 @@ ones by its own shared memory and a UDPv4 transport that reaches 32 participants
 a UDPv4 transport of this profile's own came on top of that one, and every announcement went
 out over both (64 datagrams instead of 32). A fresh participant sends its first announcement
 before it listens, and the answers that come back meanwhile are lost: a process started beside
-running ones then waits for their next periodic announcement (up to 3 s). With two UDPv4
+running ones then waits for their next periodic announcement (up to 1 s, below). With two UDPv4
 transports that was about half of the starts, with one about one in five (docs/performance.md,
 "Discovery: one UDP transport").
 
