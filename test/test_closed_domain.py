@@ -73,12 +73,17 @@ def test_env_sh_names_the_workspaces_fastdds_profile_unless_one_is_set() -> None
 FASTDDS_NS = {'p': 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles'}
 
 
+def profile() -> ET.Element:
+    """The root of the workspace's Fast DDS profile (config/fastdds.xml)."""
+    return ET.parse(REPO_ROOT / 'config' / 'fastdds.xml').getroot()
+
+
 def test_the_profile_adds_shared_memory_only_and_keeps_the_builtin_transports() -> None:
     """With LOCALHOST, rmw_fastrtps adds a UDPv4 transport of its own (32 peers on this
     host); one of the profile's beside it sent every announcement twice and made a fresh
     process miss its peers' answers more often (docs/performance.md, "Discovery: one UDP
     transport"). With SUBNET the built-in transports are the UDPv4 that reaches other hosts."""
-    root = ET.parse(REPO_ROOT / 'config' / 'fastdds.xml').getroot()
+    root = profile()
     kinds = {}  # transport_id -> type
     for descriptor in root.iterfind('.//p:transport_descriptor', FASTDDS_NS):
         kinds[descriptor.findtext('p:transport_id', namespaces=FASTDDS_NS)] = (
@@ -95,7 +100,7 @@ def test_the_profile_shortens_the_shared_memory_health_check() -> None:
     thread (Fast DDS 2.14): the simulator's cycle stood still 333 ms at the default 1 s; at
     20 ms, nodes still starting failed the check (docs/performance.md, "The health check at
     90 ms")."""
-    root = ET.parse(REPO_ROOT / 'config' / 'fastdds.xml').getroot()
+    root = profile()
     (shm,) = [d for d in root.iterfind('.//p:transport_descriptor', FASTDDS_NS)
               if d.findtext('p:type', namespaces=FASTDDS_NS) == 'SHM']
     timeout_ms = int(shm.findtext('p:healthy_check_timeout_ms', namespaces=FASTDDS_NS) or 1000)
@@ -105,7 +110,7 @@ def test_the_profile_shortens_the_shared_memory_health_check() -> None:
 def test_the_profile_announces_every_second() -> None:
     """A fresh process that lost its peers' first answers (Fast DDS' race, docs/performance.md)
     waits for their next announcement: at most a second, not Fast DDS' 3 s."""
-    root = ET.parse(REPO_ROOT / 'config' / 'fastdds.xml').getroot()
+    root = profile()
     period = root.find("p:participant[@is_default_profile='true']/p:rtps/p:builtin/"
                        "p:discovery_config/p:leaseAnnouncement", FASTDDS_NS)
     assert period is not None
