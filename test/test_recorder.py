@@ -45,6 +45,7 @@ from std_msgs.msg import Float64MultiArray, Header, String
 from saip_common.stamps import stamp_ns
 from saip_tools.record import (
     BAG_VERSION,
+    DRAIN_QUIET_S,
     TypeResolutionError,
     adapted_qos,
     ament_prefixes,
@@ -539,6 +540,37 @@ def test_a_1khz_stream_is_written_in_receive_order_stamped_on_arrival(tmp_path: 
     assert len(delays) > 1000
     # sent to received: ~0.1 ms; a burst's take comes up to 10 ms (BURST_PERIOD_S) later
     assert np.median(delays) < 2e6, f'median {np.median(delays) / 1e6:.2f} ms after sending'
+
+
+def test_a_stop_while_the_topics_keep_going_writes_up_to_the_stop_and_no_further(
+    tmp_path: Path,
+) -> None:
+    """A run's recorder is stopped while the loop still publishes: the bag keeps what was sent
+    up to the signal, and nothing sent after the recorder saw it. (Waiting for the topics to
+    fall quiet held such a stop for DRAIN_MAX_S, 5 s, and recorded all of it.)"""
+    bag = tmp_path / 'bag'
+    with ProcessGroup(tmp_path) as procs:
+        recorder = start_recorder(procs, bag, '/joint_states', '/saip_state')
+        publisher = start_publisher(procs, 'stream', '1000', '60')
+        wait_until_recorded(bag, {'/joint_states': 500})
+        signalled_ns = time.time_ns()
+        recorder.send(signal.SIGINT)
+        assert recorder.wait() == 0, recorder.output()
+        exited_ns = time.time_ns()
+        assert publisher.running(), 'the publisher must outlast the stop'
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(bag) as reader:
+        sent_ns = [stamp_ns(typestore.deserialize_cdr(data, conn.msgtype).header.stamp)
+                   for conn, _, data in reader.messages()
+                   if conn.topic == '/joint_states']
+    # each message is stamped as it is sent, 1 ms apart: the newest one written was sent
+    # around the signal (the recorder sees it within a burst, 10 ms, on an idle machine; the
+    # quiet-time rule wrote DRAIN_MAX_S past it), and at least the drain's quiet time before
+    # the recorder exited
+    newest_ms = (max(sent_ns) - signalled_ns) / 1e6
+    assert -200.0 <= newest_ms <= 1000.0, f'the newest written sent {newest_ms:.0f} ms after'
+    assert max(sent_ns) <= exited_ns - round(DRAIN_QUIET_S * 1e9)
+    assert 'published after the stop, not recorded' in recorder.output()
 
 
 @pytest.mark.parametrize('use_sim_time', [True, False])
