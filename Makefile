@@ -30,12 +30,15 @@ experiment: setup
 # Each package's own tests through `colcon test` (as a ROS user runs them), then the
 # cross-package tests of test/; every test once, and the target fails if either part does.
 # `colcon test-result` then counts both (the second part's JUnit file is under build/ too).
+# drop_test_deps (a colcon-core feature flag): a package's tests need its dependencies
+# installed, not tested first; without it they run along the dependency chain, mostly on
+# one CPU (65 against 48 s, docs/performance.md). A colcon without the flag ignores it.
 # TEST_WORKERS: the test/ modules run that many at once (pytest-xdist; a module's tests stay
 # together, in one worker, each worker in its own ROS domain); 1 runs them one by one.
 TEST_WORKERS ?= 2
 test: setup
 	@$(IN_ENV) status=0; \
-	colcon test --return-code-on-test-failure --event-handlers console_cohesion+ summary+ \
+	COLCON_FEATURE_FLAGS=drop_test_deps colcon test --return-code-on-test-failure --event-handlers console_cohesion+ summary+ \
 		|| status=1; \
 	python -m pytest test $(if $(filter-out 1,$(TEST_WORKERS)),-n $(TEST_WORKERS) --dist loadfile) \
 		--junit-xml=build/cross_package_tests/pytest.xml || status=1; \
