@@ -14,7 +14,7 @@ rclpy's message introspection)::
                    [--keep-alive S] [-n NODE]
 
 Where it differs from ros2cli (README, "Running the nodes by hand"): there is no daemon, so
-``list`` discovers the graph anew each time (at least ``--spin-time``, 3 s, and until
+``list`` discovers the graph anew each time (at least ``--spin-time``, 1.5 s, and until
 nothing new appeared for 0.5 s), and ``info``, ``echo`` and ``hz`` wait for the named topic
 (at most ``--spin-time``, 5 s); ``pub`` waits until its last message is acknowledged
 (reliable, depth 10); ``hz`` measures on the messages' source timestamps (the system clock, never
@@ -53,11 +53,11 @@ if TYPE_CHECKING:
     from rclpy.node import Node
 
 # ros2cli waits 0.5 s without a daemon; this shim never has one, and with discovery on
-# localhost (unicast peers) a fresh participant saw a running one within 0.15 s in 5 of 30
-# probes and 1.5-2.7 s after its start in the others (consistent with waiting for that
-# participant's periodic announcement, every 3 s). At 1 s, 4 of 5 listings beside two
-# publishers showed neither of them.
-DISCOVERY_S = 3.0
+# localhost a fresh participant may see a running one only at that one's next periodic
+# announcement (docs/performance.md, "Discovery on localhost"): every second with the
+# workspace's profile (config/fastdds.xml). So one period and a half: beside two publishers,
+# 0 of 30 listings at 1.2 s and 1.5 s missed one, 1 of 15 at 1.0 s, 8 of 15 at 0.3 s.
+DISCOVERY_S = 1.5
 TOPIC_WAIT_S = 5.0  # longest wait for a named topic to be discovered (info, echo, hz)
 SETTLE_S = 0.5
 SETTLE_MAX_S = 4.0
