@@ -56,7 +56,8 @@ if TYPE_CHECKING:
 # localhost a fresh participant may see a running one only at that one's next periodic
 # announcement (docs/performance.md, "Discovery on localhost"): every second with the
 # workspace's profile (config/fastdds.xml). So one period and a half: beside two publishers,
-# 0 of 30 listings at 1.2 s and 1.5 s missed one, 1 of 15 at 1.0 s, 8 of 15 at 0.3 s.
+# none of 30 listings at 1.2 s and of 15 at 1.5 s missed one, 1 of 15 at 1.0 s, 8 of 15
+# at 0.3 s.
 DISCOVERY_S = 1.5
 TOPIC_WAIT_S = 5.0  # longest wait for a named topic to be discovered (info, echo, hz)
 SETTLE_S = 0.5
