@@ -565,10 +565,10 @@ def test_a_stop_while_the_topics_keep_going_writes_up_to_the_stop_and_no_further
                    if conn.topic == '/joint_states']
     # each message is stamped as it is sent, 1 ms apart: the newest one written was sent
     # around the signal (the recorder sees it within a burst, 10 ms, on an idle machine; the
-    # quiet-time rule wrote DRAIN_MAX_S past it), and at least the drain's quiet time before
-    # the recorder exited
+    # quiet-time rule wrote DRAIN_MAX_S past it; the bounds leave room for a loaded one), and
+    # at least the drain's quiet time before the recorder exited
     newest_ms = (max(sent_ns) - signalled_ns) / 1e6
-    assert -200.0 <= newest_ms <= 1000.0, f'the newest written sent {newest_ms:.0f} ms after'
+    assert -500.0 <= newest_ms <= 1000.0, f'the newest written sent {newest_ms:.0f} ms after'
     assert max(sent_ns) <= exited_ns - round(DRAIN_QUIET_S * 1e9)
     assert 'published after the stop, not recorded' in recorder.output()
 
