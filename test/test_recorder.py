@@ -570,7 +570,7 @@ def test_a_stop_while_the_topics_keep_going_writes_up_to_the_stop_and_no_further
     newest_ms = (max(sent_ns) - signalled_ns) / 1e6
     assert -500.0 <= newest_ms <= 1000.0, f'the newest written sent {newest_ms:.0f} ms after'
     assert max(sent_ns) <= exited_ns - round(DRAIN_QUIET_S * 1e9)
-    assert 'published after the stop, not recorded' in recorder.output()
+    assert 'received after the stop, not recorded' in recorder.output()
 
 
 @pytest.mark.parametrize('use_sim_time', [True, False])

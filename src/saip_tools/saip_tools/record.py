@@ -44,13 +44,15 @@ rosbag2 behaviour reproduced (read from rosbag2, not copied):
   The RIHS01 hash is compared with the one the publisher advertises; a mismatch is reported.
 - ``--all`` skips hidden topics (a name part starting with ``_``), as rosbag2 does.
 
-Stopping: SIGINT and SIGTERM (seen within 0.1 s) first write what was published before the
-stop and is still queued or in flight, until no such message arrived for 0.3 s (at most 5 s);
-messages published after the stop (their source timestamp, on the system clock) are counted
-in the log, not written, so a topic that keeps going does not hold the stop for 5 s nor extend
-the bag past it. Then the writer is closed (MCAP summary and footer, metadata.yaml) and the
-messages recorded per topic are printed (metadata.yaml holds the same counts, so there is no
-separate JSON sidecar).
+Stopping: SIGINT and SIGTERM (seen within 0.1 s) first write what was received or published
+before the stop and is still queued or in flight, until no such message arrived for 0.3 s (at
+most 5 s); messages both published and received after the stop (their source and reception
+timestamps, on the system clock) are counted in the log, not written, so a topic that keeps
+going does not hold the stop for 5 s nor extend the bag past it (either timestamp keeps a
+message: a publisher on another host whose clock runs ahead loses none received in time).
+Then the writer is closed (MCAP summary and footer, metadata.yaml) and the messages recorded
+per topic are printed (metadata.yaml holds the same counts, so there is no separate JSON
+sidecar).
 
 SIGKILL: nothing is finalised, there is no metadata.yaml. With MCAP the file keeps its header
 and every chunk written so far, each followed by its message indexes (a topic's schema and
@@ -420,7 +422,7 @@ class Recorder(Node):
         self._events = EventsOnly()
         self._wait_set: _rclpy.WaitSet | None = None
         self._pending: list[tuple[int, Connection, bytes]] = []
-        self._after_stop = 0  # messages published after the stop: not written (drain)
+        self._after_stop = 0  # published and received after the stop: not written (drain)
         self._clock: SimClock | None = None
         self._clock_subscription: Subscription | None = None
         if options.use_sim_time:
@@ -455,10 +457,10 @@ class Recorder(Node):
         """Write what was published before the stop: a stop must not drop the tail of a run,
         nor record past it.
 
-        Takes until no message published up to now came for DRAIN_QUIET_S (at most
-        DRAIN_MAX_S), then writes every message still pending. A message published later is
-        dropped and counted: with a publisher that keeps going, waiting for quiet would hold
-        the stop for DRAIN_MAX_S and add that much to the bag.
+        Takes until no message published or received up to now came for DRAIN_QUIET_S (at
+        most DRAIN_MAX_S), then writes every message still pending. A message both published
+        and received later is dropped and counted: with a publisher that keeps going, waiting
+        for quiet would hold the stop for DRAIN_MAX_S and add that much to the bag.
         """
         stop_ns = now_ns()
         now = time.monotonic()
@@ -470,7 +472,8 @@ class Recorder(Node):
         self._write_pending(None)
         if self._after_stop:
             self.get_logger().info(
-                f'{self._after_stop} messages published after the stop, not recorded')
+                f'{self._after_stop} messages published and received after the stop, '
+                'not recorded')
 
     def destroy_node(self) -> None:
         """Release the executor and the wait set with the node."""
@@ -505,11 +508,12 @@ class Recorder(Node):
 
     def _record_ready(self, published_by_ns: int = sys.maxsize) -> int:
         """Take every queued message, write those received before the take; how many taken
-        that were published by ``published_by_ns`` (system clock), the others dropped.
+        that were published or received by ``published_by_ns`` (system clock), the others
+        dropped.
 
         A message received while the queues are being taken (after cutoff) waits for the next
         burst, so that the bag stays in receive order across topics and bursts. An rmw that
-        reports no source timestamp (0) has every message kept.
+        reports no timestamps (0) has every message kept.
         """
         cutoff = now_ns()
         if self._clock is not None and self._clock_subscription is not None:
@@ -524,7 +528,8 @@ class Recorder(Node):
             msg_type, connection = entry.subscription.msg_type, entry.connection
             while (taken := take(msg_type, True)) is not None:
                 data, info = taken
-                if info['source_timestamp'] > published_by_ns:
+                if (info['source_timestamp'] > published_by_ns
+                        and info['received_timestamp'] > published_by_ns):
                     self._after_stop += 1
                     continue
                 pending.append((receive_stamp(info), connection, data))
