@@ -55,7 +55,11 @@ def test_send_pose_keeps_the_tool_orientation_and_returns_once_taken(system: Sys
 
 
 def test_send_pose_scales_the_quaternion_given(system: System) -> None:
-    p = tuple(round(v, 3) for v in xyz(system.states.snapshot()[-1].tool_pose))
+    # 1 cm above the tool: the target is then told apart from the one before it by its
+    # position (the tool may sit on that one to the rounding, and then the old target, with
+    # its old orientation, would be taken for the new one)
+    x, y, z = xyz(system.states.snapshot()[-1].tool_pose)
+    p = (round(x, 3), round(y, 3), round(z + 0.01, 3))
     code, out, err = ros2_run("send_pose", *(str(v) for v in p), "--quat", "0", "2", "0", "0")
     assert code == 0, err
     assert "quat xyzw (0, 1, 0, 0)" in out, out
