@@ -91,3 +91,12 @@ def test_a_stop_ends_the_wait_after_the_waiting_take() -> None:
     accepted: list[str] = []
     assert not wait(link, accepted, until=10.0, poll_until=0.0, stopped=True)
     assert len(link.timeouts) == 1 and link.now == 0.1
+
+
+def test_a_flood_of_messages_that_do_not_answer_ends_the_wait_at_the_deadline() -> None:
+    """More queued than the cycle can take (10 000 at 1 µs a take): the wait ends at its
+    deadline with the rest still queued, not when the flood does."""
+    link = FakeLink([(0.0, "rejected")] * 10_000)
+    accepted: list[str] = []
+    assert not wait(link, accepted, until=0.001, poll_until=0.0004)
+    assert 0.001 <= link.now < 0.00101 and len(link.arrivals) > 8000
