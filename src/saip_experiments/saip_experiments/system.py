@@ -33,12 +33,14 @@ from std_srvs.srv import SetBool, Trigger
 from lwr_description import BASE_FRAME
 from saip_common.cdr import header_stamp_ns
 from saip_common.hot_loop import HotSubscription
-from saip_common.stamps import header_ns
 from saip_experiments.processes import DEFAULT_TIMEOUT_S, RosProcess, WaitTimeoutError, wait_until
 from saip_msgs.srv import ApplyPush, SetPhantomPose
 
 COLLECT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 NEWEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)  # `Newest`: no backlog
+# A collector's queue is taken empty this often at the latest: at 1.3 kHz its 1000 messages
+# last 0.77 s.
+DRAIN_PERIOD_S = 0.005
 # Service answers are polled this often: a stepped lockstep run makes one call per cycle.
 SERVICE_POLL_S = 0.001
 
@@ -48,31 +50,53 @@ class HarnessCallError(RuntimeError):
 
 
 class Collector:
-    """Every message of one topic, in arrival order (appended by the executor thread)."""
+    """Every message of one topic, in arrival order: taken as bytes, deserialized once each
+    when first read.
 
-    def __init__(self) -> None:
-        self.messages: list[Any] = []
-        self._lock = threading.Lock()
+    Why not an executor callback per message: beside a lockstep system running flat out
+    (1.3 kHz, four collected topics), that cost the test process 0.84 of a CPU of the two the
+    system runs on, more than the simulator or the controller took (docs/performance.md). The
+    client's drain thread (`SystemClient`) and every read take the queue empty instead, and
+    most collected messages are only counted, or only the newest is read.
+    """
 
-    def add(self, msg: Any) -> None:
+    def __init__(self, node: Node, msg_type: type, topic: str, qos: QoSProfile) -> None:
+        self._msg_type = msg_type
+        self._sub = HotSubscription(node, msg_type, topic, qos, raw=True)
+        self._raw: list[bytes] = []
+        self._messages: list[Any] = []  # the first len(_messages) of _raw, deserialized
+        self._lock = threading.Lock()  # _raw, and the order of what is taken into it
+        self._decode_lock = threading.Lock()  # _messages
+
+    def drain(self) -> None:
+        """Take every queued message."""
         with self._lock:
-            self.messages.append(msg)
+            while (raw := self._sub.take(0.0)) is not None:
+                self._raw.append(raw)
 
     def snapshot(self) -> list[Any]:
         """A copy of what arrived so far."""
-        with self._lock:
-            return list(self.messages)
+        self.drain()
+        with self._decode_lock:
+            with self._lock:
+                pending = self._raw[len(self._messages):]
+            self._messages.extend(deserialize_message(raw, self._msg_type) for raw in pending)
+            return list(self._messages)
 
     def __len__(self) -> int:
+        self.drain()
         with self._lock:
-            return len(self.messages)
+            return len(self._raw)
 
     def newest_stamp_ns(self) -> int:
-        """The header stamp [ns] of the last message (0 before the first), without a copy."""
+        """The header stamp [ns] of the last message (0 before the first), from its bytes."""
+        self.drain()
         with self._lock:
-            if not self.messages:
-                return 0
-            return header_ns(self.messages[-1])
+            return header_stamp_ns(self._raw[-1]) if self._raw else 0
+
+    def destroy(self) -> None:
+        """Release the subscription's wait set (the node destroys the subscription)."""
+        self._sub.destroy()
 
 
 class Newest:
@@ -142,10 +166,20 @@ class SystemClient:
         self._param_clients: dict[str, AsyncParameterClient] = {}
         self._clients: dict[tuple[type, str], Client] = {}
         self._newest: list[Newest] = []
+        self._collectors: list[Collector] = []
+        self._drainer = threading.Thread(target=self._drain, name=f"{name}_drain", daemon=True)
+        self._drainer.start()
 
     def _spin(self) -> None:
         while not self._stop.is_set():
             self._executor.spin_once(timeout_sec=0.05)
+
+    def _drain(self) -> None:
+        """Take the collectors' queues empty every DRAIN_PERIOD_S, read or not: a queue
+        holds a collected topic's last 1000 messages only."""
+        while not self._stop.wait(DRAIN_PERIOD_S):
+            for collector in list(self._collectors):
+                collector.drain()
 
     def __enter__(self) -> Self:
         return self
@@ -159,9 +193,10 @@ class SystemClient:
         # A starved spin thread (beside SCHED_FIFO nodes) may take long to see the flag; its
         # node must not be destroyed under it.
         self._thread.join(timeout=60.0)
+        self._drainer.join(timeout=60.0)
         self._executor.shutdown()
-        for newest in self._newest:
-            newest.destroy()
+        for reader in (*self._newest, *self._collectors):
+            reader.destroy()
         self.node.destroy_node()
         self._context.try_shutdown()
 
@@ -169,8 +204,8 @@ class SystemClient:
 
     def collect(self, msg_type: type, topic: str, qos: QoSProfile = COLLECT_QOS) -> Collector:
         """Start collecting every message of a topic."""
-        collector = Collector()
-        self.node.create_subscription(msg_type, topic, collector.add, qos)
+        collector = Collector(self.node, msg_type, topic, qos)
+        self._collectors.append(collector)
         return collector
 
     def newest(self, msg_type: type, topic: str) -> Newest:
