@@ -7,23 +7,28 @@ from __future__ import annotations
 import dataclasses
 import json
 import struct
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import Reader
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
 
 from lwr_sim.sim_parameters import SimParameters
 from saip_common.stamps import stamp_ns
 from saip_experiments.analysis import read_bag
 from saip_experiments.bags import Bag
 from saip_experiments.demo import report
+from saip_experiments.processes import installed_executable, wait_until
 from saip_experiments.runner import RunResult, run_scenario
 from saip_experiments.scenario import ScenarioError, load_scenario, scenario_from_dict
-from saip_experiments.system import HarnessCallError
+from saip_experiments.system import HarnessCallError, SystemClient
 from saip_msgs.msg import SaipState
-from support.rosproc import REPO_ROOT, isolate_this_process
+from support.e2e import ros_args
+from support.rosproc import REPO_ROOT, ProcessGroup, isolate_this_process
 
 SHORT = {
     "name": "short",
@@ -142,6 +147,29 @@ def test_a_lockstep_run_waits_for_no_answer_in_vain(lockstep_run: RunResult) -> 
     first step closes that cycle at once, not after lockstep_timeout; every later state is
     answered."""
     assert lockstep_run.wall_time_s < SHORT["sim"]["lockstep_timeout"]
+
+
+def test_lockstep_readers_holds_state_1_until_that_many_readers_are_matched(
+    tmp_path: Path,
+) -> None:
+    """A simulator paused at state 0 with lockstep_readers 2, stepped with one reader of
+    joint_states matched: state 1 waits for a second one, then reaches both."""
+    isolate_this_process()
+    with ProcessGroup(tmp_path) as procs, SystemClient() as client:
+        first = client.collect(JointState, "/joint_states")
+        sim = procs.start("lwr_sim", [installed_executable("lwr_sim"), *ros_args(
+            "clock_mode:=lockstep", "pause_at_cycle:=0", "lockstep_readers:=2",
+            "lockstep_timeout:=0.05")])  # (state 0, if heard, is not waited for long)
+        client.prepare(Trigger, "/lwr_sim/step", process=sim)
+        client.wait_for_publisher("/joint_states", "lwr_sim", 60.0, sim)
+        client.sim("pause", True)  # (it pauses by itself once state 0 is out: maybe not yet)
+        client.sim("step")
+        time.sleep(1.0)
+        assert first.newest_stamp_ns() == 0, "state 1 went out to one reader of two"
+        second = client.collect(JointState, "/joint_states")
+        for reader in (first, second):
+            wait_until(lambda r=reader: r.newest_stamp_ns() == 1_000_000, "state 1", 60.0)
+        assert sim.running()
 
 
 # A moving reference (one trajectory, sampled by the controller) that swings the tool into

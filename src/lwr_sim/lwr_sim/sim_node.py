@@ -84,6 +84,8 @@ from saip_msgs.srv import ApplyPush, SetPhantomPose
 
 NODE_NAME = "lwr_sim"
 REPEATS_MAX = 64  # answers taken at a slot at most (the rest wait for the next one)
+READERS_POLL_S = 0.001  # `lockstep_readers`: how often the matched readers are counted
+READERS_WARN_S = 5.0  # and after how long a wait for them is logged
 
 
 class LwrSimNode(Node):
@@ -214,6 +216,7 @@ class LwrSimNode(Node):
                     wait_s = 0.0 if self._unheard else self._params.current.lockstep_timeout
                     self._take_answer(time.monotonic() + wait_s)
                     decision = self._close_cycle()
+                    self._await_readers()
                 else:
                     self._take_answer(deadline)
                     decision = self._close_cycle()
@@ -228,6 +231,23 @@ class LwrSimNode(Node):
                 gc_pacer.cycle_done()
         finally:
             gc_pacer.stop()
+
+    def _await_readers(self) -> None:
+        """``lockstep_readers``: hold the first state after state 0 until that many readers of
+        joint_states are matched; say once, after READERS_WARN_S, whom it waits for."""
+        wanted = self._params.current.lockstep_readers
+        if not wanted or self._sim.cycle != 1 or self._krc is not None:
+            return
+        warn_at = time.monotonic() + READERS_WARN_S
+        while (matched := self._pub_state.get_subscription_count()) < wanted:
+            if self._stop.is_set() or not self.context.ok():
+                return
+            if warn_at and time.monotonic() > warn_at:
+                self.get_logger().warning(
+                    f"state 1 held: {matched} of lockstep_readers {wanted} readers of "
+                    "joint_states matched")
+                warn_at = 0.0
+            time.sleep(READERS_POLL_S)
 
     def _pause_if_due(self) -> None:
         """``pause_at_cycle``: pause once the state of that cycle is out."""

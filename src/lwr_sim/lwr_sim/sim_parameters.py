@@ -54,6 +54,12 @@ class SimParameters:
     lockstep_timeout: float = _param(
         1.0, _D, "s", "lockstep: wall time to wait for a command before the cycle counts as "
         "missed.", minimum=0.001, maximum=60.0, read_only=False)
+    lockstep_readers: int = _param(
+        0, _I, "1", "lockstep, DDS link: the first state after state 0 goes out only once "
+        "joint_states has this many readers matched, so that none of them misses it; 0: at "
+        "once. For a driver that starts its readers after the simulator: a reader its own "
+        "graph shows may not be matched here yet (discovery is per pair of processes).",
+        minimum=0, maximum=100)
     answer_poll: float = _param(
         0.0004, _D, "s", "realtime: how long after a state the cycle thread polls for its "
         "answer (yielding the CPU between polls) before it sleeps on it, while the controller "

@@ -345,6 +345,12 @@ def loop_args(scenario: Scenario, clock_mode: str, loop_record: Path | None, lin
         raise ValueError(f"link {link!r}: one of {LINKS}")
     sim_args, controller_args = node_args(scenario, clock_mode, loop_record)
     if link == "dds":
+        if clock_mode == "lockstep" and "lockstep_readers" not in scenario.sim:
+            # State 1 reaches each of its readers (`_run_once`): the controller, this runner's
+            # clock and the recorder if it records the topic. A run whose controller missed it
+            # was run again (one of five in `make experiments`).
+            readers = 2 + ("/joint_states" in scenario.record)
+            sim_args += ["-p", f"lockstep_readers:={readers}"]
         return sim_args, controller_args, None
     if link == "fri_udp_direct":
         ports = free_udp_ports(2)
@@ -529,10 +535,6 @@ class _Driver:
         if not (exact and self.lockstep) or states is None:
             return self.now_ns() // period_ns
         self.control.paused = True  # armed by _unpause, the simulator stopped at this cycle
-        time.sleep(DELIVERY_WAIT_S)  # the last states in flight land
-        if self.now_ns() != target_ns:
-            raise RuntimeError(f"missed the event at {target_ns / NS_PER_S:g} s (now "
-                               f"{self.now_ns() / NS_PER_S:g} s)")
         # Wait for the controller's ~/state of this cycle: then the event cannot reach it a
         # cycle early, and a pose event keeps this cycle's orientation. If it does not come
         # (under load), the newest state received stands in.
@@ -542,6 +544,11 @@ class _Driver:
         except WaitTimeoutError:
             print(f"runner: no ~/state of the cycle before the event at {target_ns / NS_PER_S:g} s "
                   "received; using the newest", file=sys.stderr)
+        # A simulator that ran past this cycle shows it here most of the time: its next state
+        # follows the answer at once (test_scenario_runner holds the exact stop).
+        if self.now_ns() != target_ns:
+            raise RuntimeError(f"missed the event at {target_ns / NS_PER_S:g} s (now "
+                               f"{self.now_ns() / NS_PER_S:g} s)")
         return self.now_ns() // period_ns
 
     def _resume(self) -> None:
