@@ -33,12 +33,15 @@ experiment: setup
 # drop_test_deps (a colcon-core feature flag): a package's tests need its dependencies
 # installed, not tested first; without it they run along the dependency chain, mostly on
 # one CPU (65 against 48 s, docs/performance.md). A colcon without the flag ignores it.
-# TEST_WORKERS: the test/ modules run that many at once (pytest-xdist; a module's tests stay
-# together, in one worker, each worker in its own ROS domain); 1 runs them one by one.
-TEST_WORKERS ?= 2
+# TEST_WORKERS: the packages' tests run that many packages at once (colcon), and the test/
+# modules that many at once (pytest-xdist; a module's tests stay together, in one worker,
+# each worker in its own ROS domain); 1 runs them one by one. Three on two CPUs: much of the
+# time is spent waiting for processes, discovery and lockstep cycles (docs/performance.md).
+TEST_WORKERS ?= 3
 test: setup
 	@$(IN_ENV) status=0; \
-	COLCON_FEATURE_FLAGS=drop_test_deps colcon test --return-code-on-test-failure --event-handlers console_cohesion+ summary+ \
+	COLCON_FEATURE_FLAGS=drop_test_deps colcon test --parallel-workers $(TEST_WORKERS) \
+		--return-code-on-test-failure --event-handlers console_cohesion+ summary+ \
 		|| status=1; \
 	python -m pytest test $(if $(filter-out 1,$(TEST_WORKERS)),-n $(TEST_WORKERS) --dist loadfile) \
 		--junit-xml=build/cross_package_tests/pytest.xml || status=1; \

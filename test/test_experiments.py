@@ -43,8 +43,10 @@ def test_an_offline_run_gives_the_torques_of_a_dds_lockstep_run(tmp_path: Path) 
     assert offline.event_cycles == dds.event_cycles == [("go", 400), ("lower", 700)]
     common = sorted(set(recorded) & set(computed))
     assert len(common) >= 0.95 * len(computed)
-    worst = max(float(np.abs(recorded[k] - computed[k]).max()) for k in common)
-    assert worst <= 1e-9
+    error = {k: float(np.abs(recorded[k] - computed[k]).max()) for k in common}
+    differing = [k for k, e in error.items() if e > 1e-9]
+    assert not differing, (f"first answered state {first}: {len(differing)} cycles differ, "
+                           f"from cycle {differing[0]} on, by up to {max(error.values())}")
     assert max(float(np.abs(recorded[k]).max()) for k in common) > 1.0  # the arm was driven
 
 
