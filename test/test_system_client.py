@@ -33,8 +33,8 @@ def test_a_collector_nobody_reads_keeps_every_message_in_order() -> None:
             time.sleep(0.0005)
         assert pub.wait_for_all_acked(Duration(seconds=60))
         wait_until(lambda: len(collector) >= COUNT, f"{COUNT} messages")
-        messages = collector.snapshot()
         assert len(collector) == COUNT
         assert collector.newest_stamp_ns() == 1_000_000_000 + COUNT - 1
+    messages = collector.snapshot()  # what came stays readable once the client closed
     assert [m.header.stamp.nanosec for m in messages] == list(range(COUNT))
     assert [m.position[0] for m in messages] == [float(i) for i in range(COUNT)]

@@ -348,7 +348,7 @@ def loop_args(scenario: Scenario, clock_mode: str, loop_record: Path | None, lin
         if clock_mode == "lockstep" and "lockstep_readers" not in scenario.sim:
             # State 1 reaches each of its readers (`_run_once`): the controller, this runner's
             # clock and the recorder if it records the topic. A run whose controller missed it
-            # was run again (one of five in `make experiments`).
+            # was run again (5 of 22 in `make experiments`).
             readers = 2 + ("/joint_states" in scenario.record)
             sim_args += ["-p", f"lockstep_readers:={readers}"]
         return sim_args, controller_args, None

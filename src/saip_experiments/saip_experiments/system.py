@@ -38,8 +38,8 @@ from saip_msgs.srv import ApplyPush, SetPhantomPose
 
 COLLECT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 NEWEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)  # `Newest`: no backlog
-# A collector's queue is taken empty this often at the latest: at 1.3 kHz its 1000 messages
-# last 0.77 s.
+# A collector's queue is taken empty this often at the latest: at 1.3 kHz the 1000 messages
+# of COLLECT_QOS last 0.77 s.
 DRAIN_PERIOD_S = 0.005
 # Service answers are polled this often: a stepped lockstep run makes one call per cycle.
 SERVICE_POLL_S = 0.001
@@ -62,16 +62,16 @@ class Collector:
 
     def __init__(self, node: Node, msg_type: type, topic: str, qos: QoSProfile) -> None:
         self._msg_type = msg_type
-        self._sub = HotSubscription(node, msg_type, topic, qos, raw=True)
+        self._sub: HotSubscription | None = HotSubscription(node, msg_type, topic, qos, raw=True)
         self._raw: list[bytes] = []
         self._messages: list[Any] = []  # the first len(_messages) of _raw, deserialized
         self._lock = threading.Lock()  # _raw, and the order of what is taken into it
         self._decode_lock = threading.Lock()  # _messages
 
     def drain(self) -> None:
-        """Take every queued message."""
+        """Take every queued message (none once the client closed: what came stays readable)."""
         with self._lock:
-            while (raw := self._sub.take(0.0)) is not None:
+            while self._sub is not None and (raw := self._sub.take(0.0)) is not None:
                 self._raw.append(raw)
 
     def snapshot(self) -> list[Any]:
@@ -96,7 +96,10 @@ class Collector:
 
     def destroy(self) -> None:
         """Release the subscription's wait set (the node destroys the subscription)."""
-        self._sub.destroy()
+        with self._lock:
+            if self._sub is not None:
+                self._sub.destroy()
+                self._sub = None
 
 
 class Newest:
