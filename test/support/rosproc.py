@@ -50,7 +50,7 @@ PYTHON_M = (sys.executable, '-m')
 def domain_id() -> int:
     """This test process's ROS_DOMAIN_ID: 1..100, from the pid.
 
-    A pytest-xdist worker (``make test`` runs two) takes the one after its parent's and its
+    A pytest-xdist worker (``make test`` runs three) takes the one after its parent's and its
     siblings' (``gw0``: parent + 1, ``gw1``: parent + 2...), so the workers of one run never
     share a domain, which two pids could.
     """
