@@ -39,8 +39,10 @@ from saip_msgs.srv import ApplyPush, SetPhantomPose
 COLLECT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 NEWEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)  # `Newest`: no backlog
 # A collector's queue is taken empty this often at the latest: at 1.3 kHz the 1000 messages
-# of COLLECT_QOS last 0.77 s.
-DRAIN_PERIOD_S = 0.005
+# of COLLECT_QOS last 0.77 s, so a drain thread starved for 0.7 s still loses none. Reads take
+# it empty themselves: the period costs no reader latency, only wake-ups (20 a second) of a
+# thread that may run on a CPU of the live loop (`make bench`'s runner).
+DRAIN_PERIOD_S = 0.05
 # Service answers are polled this often: a stepped lockstep run makes one call per cycle.
 SERVICE_POLL_S = 0.001
 
