@@ -276,6 +276,8 @@ def _run_once(scenario: Scenario, out_dir: Path, clock_mode: str,
                 client.wait_for_subscription(topic, recorder_node(recorder), 60.0, recorder)
         # The controller must be listening before the first cycle is stepped: a state it
         # misses, or answers after lockstep_timeout, would make the run depend on start-up.
+        # This graph shows its subscription; that the state's publisher has matched it is
+        # lockstep_readers' part (DDS link; through lwr_fri the race is still open).
         if not direct:  # (a direct controller listened before the simulator started)
             client.wait_for_subscription("/joint_states", "saip_controller", 60.0,
                                          _named(loop, "saip_controller"))
